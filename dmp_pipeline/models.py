@@ -47,7 +47,7 @@ from .demos import DemoSet
 from .dmp import DMPParameters, forcing_targets, integrate, phase
 from .errors import InvalidInputError, NotFittedError
 from .gmm import fit_gmm, fit_gmm_bic
-from .gmr import gmr
+from .gmr import gmr_batch, gmr_mean_batch
 from .trajectory import Trajectory
 
 MODEL_FORMAT = "baxter-lfd/dmp-model"
@@ -149,6 +149,9 @@ class DMPModel:
     def _predict_forcing(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
         raise NotImplementedError
 
+    def _predict_forcing_mean(self, xi: np.ndarray) -> np.ndarray:
+        return self._predict_forcing(xi)[0]
+
     def _check_fitted(self) -> None:
         if not hasattr(self, "n_dof_"):
             raise NotFittedError(f"this {type(self).__name__} is not fitted yet: call fit(demos) first")
@@ -209,7 +212,7 @@ class DMPModel:
         t = np.linspace(0.0, duration, n_samples)
         params = self.dmp_parameters
         scale = np.where(self.unit_scaling_, 1.0, goal - start)
-        forcing_mean, _ = self._predict_forcing(phase(t, duration, params.alpha1))
+        forcing_mean = self._predict_forcing_mean(phase(t, duration, params.alpha1))
         q, qd, qdd = integrate(t, start, goal, duration, params, scale, forcing_mean,
                                terminal_correction=bool(self.terminal_correction))
         return Trajectory(t, q, qd, qdd)
@@ -364,6 +367,7 @@ class GMMDMP(DMPModel):
         return -np.log(np.maximum(xi, np.finfo(float).tiny)) / self.alpha1
 
     def _fit_forcing(self, xi: np.ndarray, f: np.ndarray) -> None:
+        self._padded = None
         xi = self.gmm_input(xi)
         options = dict(reg_covar=self.reg_covar, tol=self.tol, max_iter=self.max_iter,
                        n_init=self.n_init)
@@ -392,14 +396,17 @@ class GMMDMP(DMPModel):
         self.log_likelihood_ = np.array(log_likelihood)
         self.converged_ = np.array(converged, dtype=bool)
 
+    def _padded_mixtures(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if getattr(self, "_padded", None) is None:
+            arrays = self._learned_arrays()
+            self._padded = (arrays["weights"], arrays["means"], arrays["covariances"])
+        return self._padded
+
     def _predict_forcing(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        xi = self.gmm_input(xi)
-        mean = np.empty((xi.size, self.n_dof_))
-        variance = np.empty((xi.size, self.n_dof_))
-        for dof in range(self.n_dof_):
-            mean[:, dof], variance[:, dof] = gmr(xi, self.weights_[dof], self.means_[dof],
-                                                 self.covariances_[dof])
-        return mean, variance
+        return gmr_batch(self.gmm_input(xi), *self._padded_mixtures())
+
+    def _predict_forcing_mean(self, xi: np.ndarray) -> np.ndarray:
+        return gmr_mean_batch(self.gmm_input(xi), *self._padded_mixtures())
 
     def _learned_arrays(self) -> dict[str, np.ndarray]:
         k_max = int(self.n_components_.max())
@@ -426,6 +433,7 @@ class GMMDMP(DMPModel):
                 or covariances.shape != weights.shape + (2, 2) \
                 or np.any(counts < 1) or np.any(counts > weights.shape[1]):
             raise ValueError("mixture arrays have inconsistent shapes")
+        self._padded = None
         self.n_components_ = counts
         self.weights_ = [weights[d, :k].copy() for d, k in enumerate(counts)]
         self.means_ = [means[d, :k].copy() for d, k in enumerate(counts)]
