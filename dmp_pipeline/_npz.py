@@ -28,6 +28,8 @@ def save_npz_atomic(path: str | os.PathLike, fmt: str, version: int, arrays: dic
     used exactly as given (no ``.npz`` suffix is appended).
     """
     path = Path(path)
+    if path.is_dir():
+        raise InvalidInputError(f"cannot write {path}: it is a directory")
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():
         raise InvalidInputError(f"cannot write {path}: directory {directory} does not exist")
@@ -60,7 +62,10 @@ def load_npz_checked(path: str | os.PathLike, fmt: str, max_version: int) -> dic
     if not path.is_file():
         raise InvalidInputError(f"{path}: no such file")
     try:
-        with np.load(path, allow_pickle=False) as data:
+        loaded = np.load(path, allow_pickle=False)
+        if not isinstance(loaded, np.lib.npyio.NpzFile):
+            raise InvalidInputError(f"{path}: not a {fmt} file (a plain .npy array, not an .npz archive)")
+        with loaded as data:
             arrays = {key: data[key] for key in data.files}
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
         raise InvalidInputError(f"{path}: not a readable .npz file ({exc})") from None

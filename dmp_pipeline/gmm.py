@@ -87,13 +87,18 @@ def kmeans(X: np.ndarray, n_clusters: int, rng: np.random.Generator,
     centres = np.empty((n_clusters, X.shape[1]))
     centres[0] = X[rng.integers(n)]
     closest = np.sum((X - centres[0]) ** 2, axis=1)
+    trials = 2 + int(np.log(n_clusters))          # greedy k-means++, as scikit-learn does
     for k in range(1, n_clusters):
         total = closest.sum()
         if total <= 0.0:
             centres[k] = X[rng.integers(n)]
-        else:
-            centres[k] = X[min(np.searchsorted(np.cumsum(closest), rng.random() * total), n - 1)]
-        closest = np.minimum(closest, np.sum((X - centres[k]) ** 2, axis=1))
+            continue
+        picks = np.minimum(np.searchsorted(np.cumsum(closest), rng.random(trials) * total), n - 1)
+        candidate_distances = np.minimum(
+            closest[None, :], np.sum((X[None, :, :] - X[picks][:, None, :]) ** 2, axis=2))
+        best = int(np.argmin(candidate_distances.sum(axis=1)))
+        centres[k] = X[picks[best]]
+        closest = candidate_distances[best]
     squared_norms = np.sum(X * X, axis=1)
     labels = np.full(n, -1)
     for _ in range(max_iter):
@@ -103,10 +108,20 @@ def kmeans(X: np.ndarray, n_clusters: int, rng: np.random.Generator,
             break
         labels = new_labels
         counts = np.bincount(labels, minlength=n_clusters)
-        for k in np.flatnonzero(counts == 0):
-            far = int(np.argmax(distances[np.arange(n), labels]))
-            labels[far] = k
-            counts = np.bincount(labels, minlength=n_clusters)
+        if np.any(counts == 0):
+            # re-seed each empty cluster with a distinct point far from its centre, taken
+            # from a cluster that keeps at least one member
+            spread = distances[np.arange(n), labels].copy()
+            for k in np.flatnonzero(counts == 0):
+                spread[counts[labels] <= 1] = -np.inf
+                far = int(np.argmax(spread))
+                if not np.isfinite(spread[far]):
+                    break
+                counts[labels[far]] -= 1
+                labels[far] = k
+                counts[k] = 1
+                spread[far] = -np.inf
+        counts = np.maximum(counts, 1)
         for d in range(X.shape[1]):
             centres[:, d] = np.bincount(labels, weights=X[:, d], minlength=n_clusters) / counts
     return labels, centres
@@ -221,6 +236,10 @@ def em(X: np.ndarray, weights: np.ndarray, means: np.ndarray, covariances: np.nd
                                        - floor, 0.0))
             covariances[shrink, 0, 1] = covariances[shrink, 1, 0] = (
                 np.sign(covariances[shrink, 0, 1]) * limit)
+    if not converged:   # the last M-step moved the parameters: score the returned ones
+        log_weighted = _log_density_coefficients(weights, means, covariances).T @ features
+        peak = log_weighted.max(axis=0)
+        total = float(np.sum(np.log(np.exp(log_weighted - peak).sum(axis=0))) + np.sum(peak))
     return GaussianMixture2D(weights, means, covariances, total, n_iter, converged)
 
 

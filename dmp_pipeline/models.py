@@ -28,9 +28,11 @@ Shared behaviour (:class:`DMPModel`):
   converges to the goal only asymptotically: at t = duration the raw rollout
   is off by whatever the forcing-term fit leaves (measured: 0.3-4 mrad on
   noise-free 7-DOF demos, up to ~20 mrad with 1 mrad encoder noise, for a
-  BIC-chosen GMM with K <= 10). The rollout therefore adds a smooth, late
-  acceleration input per DOF whose two amplitudes are solved so the motion ends
-  exactly at the goal and at rest (see :func:`dmp_pipeline.dmp.integrate`).
+  BIC-chosen GMM with K <= 10). The rollout therefore applies a smooth
+  correction: the position residual at the end is blended out along the motion
+  with a minimum-jerk profile, so the motion ends exactly at the goal (the final
+  velocity is what eq. (4) leaves, ~1e-3 of the peak); see
+  :func:`dmp_pipeline.dmp.integrate`.
   Set ``terminal_correction=False`` for eq. (4) alone.
 """
 
@@ -172,8 +174,6 @@ class DMPModel:
             array = np.array(value, dtype=float).reshape(-1)
         except (TypeError, ValueError):
             raise InvalidInputError(f"{name} must be {self.n_dof_} numbers, got {value!r}") from None
-        if array.size == 1 and self.n_dof_ == 1:
-            return array
         if array.size != self.n_dof_:
             raise InvalidInputError(
                 f"{name} has {array.size} values but the model has {self.n_dof_} DOF"
@@ -373,14 +373,15 @@ class GMMDMP(DMPModel):
                        n_init=self.n_init)
         seeds = np.random.default_rng(self.random_state).integers(0, 2**63 - 1, size=f.shape[1])
         self.weights_, self.means_, self.covariances_ = [], [], []
-        self.bic_ = np.full((f.shape[1], self.n_components or self.max_components), np.inf)
+        width = max(self.max_components, self.n_components or 0)
+        self.bic_ = np.full((f.shape[1], width), np.inf)
         log_likelihood, converged, chosen = [], [], []
         for dof in range(f.shape[1]):
             data = np.column_stack([xi, f[:, dof]])
             if self.n_components is None:
                 mixture, scores = fit_gmm_bic(data, self.max_components, rng=int(seeds[dof]),
                                               **options)
-                self.bic_[dof] = scores
+                self.bic_[dof, :scores.size] = scores
             else:
                 mixture = fit_gmm(data, self.n_components, rng=int(seeds[dof]), **options)
                 from .gmm import bic_score

@@ -1,0 +1,251 @@
+"""DemoSet: construction, Baxter CSV and LASA readers, files, derivative estimation."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from dmp_pipeline import DemoSet, Trajectory
+
+BAXTER_JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
+
+
+# --------------------------------------------------------------------------- from_arrays
+def test_from_arrays_with_dt_and_different_lengths():
+    rng = np.random.default_rng(0)
+    q1, q2, q3 = (rng.normal(size=(n, 3)) for n in (20, 35, 50))
+    demos = DemoSet.from_arrays([q1, q2, q3], dt=0.01)
+    assert demos.n_demos == len(demos) == 3
+    assert demos.n_dof == 3
+    assert demos.names == ("dof0", "dof1", "dof2")
+    np.testing.assert_allclose(demos.durations, [0.19, 0.34, 0.49])
+    np.testing.assert_allclose(demos.times[1], np.arange(35) * 0.01)
+    np.testing.assert_array_equal(demos.positions[2], q3)
+    np.testing.assert_array_equal(demos.starts, [q1[0], q2[0], q3[0]])
+    np.testing.assert_array_equal(demos.goals, [q1[-1], q2[-1], q3[-1]])
+
+
+def test_from_arrays_with_times_keeps_them():
+    t1 = 2.0 + np.linspace(0.0, 1.0, 30)
+    t2 = np.linspace(0.0, 1.5, 40)
+    q1, q2 = np.zeros((30, 2)), np.ones((40, 2))
+    demos = DemoSet.from_arrays([q1, q2], times=[t1, t2], names=["a", "b"])
+    np.testing.assert_array_equal(demos.times[0], t1)
+    np.testing.assert_allclose(demos.durations, [1.0, 1.5])
+    assert demos.names == ("a", "b")
+
+
+def test_from_arrays_accepts_1d_single_dof_and_single_2d_array():
+    one_dof = DemoSet.from_arrays([np.linspace(0, 1, 20)], dt=0.1)
+    assert one_dof.n_dof == 1 and one_dof.positions[0].shape == (20, 1)
+    single = DemoSet.from_arrays(np.zeros((25, 4)), dt=0.1)
+    assert single.n_demos == 1 and single.n_dof == 4
+
+
+def test_accessors_return_copies():
+    demos = DemoSet.from_arrays([np.zeros((20, 2))], dt=0.1)
+    demos.positions[0][:] = 5.0
+    demos.times[0][:] = -1.0
+    assert np.all(demos.positions[0] == 0.0)
+    assert demos.times[0][0] == 0.0
+
+
+def test_equality():
+    rng = np.random.default_rng(1)
+    q = rng.normal(size=(30, 2))
+    a = DemoSet.from_arrays([q], dt=0.01)
+    assert a == DemoSet.from_arrays([q.copy()], dt=0.01)
+    assert a != DemoSet.from_arrays([q + 1e-12], dt=0.01)
+    assert a != DemoSet.from_arrays([q], dt=0.02)
+    assert a != DemoSet.from_arrays([q], dt=0.01, names=["x", "y"])
+    assert a != DemoSet.from_arrays([q], dt=0.01, savgol_window=13)
+    assert a != DemoSet.from_arrays([q, q], dt=0.01)
+
+
+def test_subset_by_index_and_name():
+    rng = np.random.default_rng(2)
+    demos = DemoSet.from_arrays([rng.normal(size=(20, 3))], dt=0.1, names=["a", "b", "c"])
+    sub = demos.subset(["c", 0])
+    assert sub.names == ("c", "a")
+    np.testing.assert_array_equal(sub.positions[0], demos.positions[0][:, [2, 0]])
+
+
+# --------------------------------------------------------------------------- files
+def test_save_load_round_trip(tmp_path, synthetic7):
+    path = tmp_path / "demos.npz"
+    synthetic7.save(path)
+    loaded = DemoSet.load(path)
+    assert loaded == synthetic7
+    for a, b in zip(loaded.positions, synthetic7.positions, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert loaded.names == synthetic7.names
+    assert os.listdir(tmp_path) == ["demos.npz"]          # no temporary file left behind
+
+
+def test_save_load_round_trip_non_default_filter_and_irregular_times(tmp_path):
+    rng = np.random.default_rng(3)
+    times = [np.cumsum(rng.uniform(0.005, 0.015, 40)), np.cumsum(rng.uniform(0.005, 0.015, 31))]
+    demos = DemoSet.from_arrays([rng.normal(size=(40, 2)), rng.normal(size=(31, 2))],
+                                times=times, names=["left_s0", "left_e1"],
+                                savgol_window=15, savgol_order=4)
+    path = tmp_path / "irregular"                         # used as given, no suffix appended
+    demos.save(path)
+    assert os.listdir(tmp_path) == ["irregular"]
+    loaded = DemoSet.load(path)
+    assert loaded == demos
+    assert (loaded.savgol_window, loaded.savgol_order) == (15, 4)
+
+
+def test_save_over_existing_file_replaces_it(tmp_path):
+    path = tmp_path / "demos.npz"
+    first = DemoSet.from_arrays([np.zeros((20, 2))], dt=0.1)
+    second = DemoSet.from_arrays([np.ones((30, 3))], dt=0.05)
+    first.save(path)
+    second.save(path)
+    assert DemoSet.load(path) == second
+    assert os.listdir(tmp_path) == ["demos.npz"]
+
+
+def test_failed_save_keeps_the_old_file_and_leaves_no_temporary(tmp_path, monkeypatch):
+    path = tmp_path / "demos.npz"
+    old = DemoSet.from_arrays([np.zeros((20, 2))], dt=0.1)
+    old.save(path)
+    original_savez = np.savez
+
+    def half_written_then_crash(handle, **arrays):
+        original_savez(handle, **arrays)
+        handle.truncate(50)                                # simulate a partial write ...
+        raise OSError("disk full")                         # ... interrupted by an error
+
+    monkeypatch.setattr(np, "savez", half_written_then_crash)
+    with pytest.raises(OSError, match="disk full"):
+        DemoSet.from_arrays([np.ones((30, 3))], dt=0.05).save(path)
+    monkeypatch.undo()
+    assert os.listdir(tmp_path) == ["demos.npz"]
+    assert DemoSet.load(path) == old
+
+
+# --------------------------------------------------------------------------- Baxter joint_recorder CSV
+def test_from_csv_default_left_arm_all_joints(write_recorder_csv, recorder_rows):
+    data = recorder_rows()
+    demos = DemoSet.from_csv(write_recorder_csv(data=data))
+    assert demos.names == tuple(f"left_{j}" for j in BAXTER_JOINTS)
+    np.testing.assert_allclose(demos.positions[0], data[:, 1:8], atol=1e-11)
+    np.testing.assert_allclose(demos.times[0], data[:, 0], atol=1e-12)
+
+
+def test_from_csv_right_arm_joint_subset(write_recorder_csv, recorder_rows, recorder_header):
+    data = recorder_rows()
+    demos = DemoSet.from_csv(str(write_recorder_csv(data=data)), arm="right", joints=["s0", "e1"])
+    assert demos.names == ("right_s0", "right_e1")
+    s0 = recorder_header.index("right_s0")
+    e1 = recorder_header.index("right_e1")
+    assert (s0, e1) == (9, 12)
+    np.testing.assert_allclose(demos.positions[0], data[:, [s0, e1]], atol=1e-11)
+
+
+def test_from_csv_full_column_names_and_several_files(write_recorder_csv, recorder_rows,
+                                                       recorder_header):
+    first = recorder_rows(40)
+    second = recorder_rows(55, offset=3.0)
+    paths = [write_recorder_csv("a.csv", first), write_recorder_csv("b.csv", second)]
+    demos = DemoSet.from_csv(paths, joints=["left_w2", "right_gripper", "e0"])
+    assert demos.n_demos == 2
+    assert demos.names == ("left_w2", "right_gripper", "left_e0")
+    columns = [recorder_header.index(c) for c in demos.names]
+    np.testing.assert_allclose(demos.positions[1], second[:, columns], atol=1e-11)
+    np.testing.assert_allclose(demos.durations, [0.39, 0.54], atol=1e-9)
+
+
+def test_from_csv_tolerates_spaces_and_blank_lines(write_recorder_csv, recorder_rows,
+                                                   recorder_header):
+    data = recorder_rows(30)
+    header = [f" {name} " for name in recorder_header]
+    path = write_recorder_csv(data=data, header=header, extra_lines=["", ""])
+    demos = DemoSet.from_csv(path, joints=["s1"])
+    np.testing.assert_allclose(demos.positions[0][:, 0], data[:, 2], atol=1e-11)
+
+
+# --------------------------------------------------------------------------- LASA
+def test_from_lasa_sine(lasa_sine):
+    assert lasa_sine.n_demos == 7
+    assert lasa_sine.n_dof == 2
+    assert lasa_sine.names == ("x", "y")
+    assert all(q.shape == (1000, 2) for q in lasa_sine.positions)
+    # all demonstrations end at the origin of the LASA frame (the attractor)
+    np.testing.assert_allclose(lasa_sine.goals, 0.0, atol=1.0)
+
+
+def test_from_lasa_subset_and_scale(lasa_sine):
+    two = DemoSet.from_lasa("Sine", demos=[0, 3], scale=1e-3)
+    assert two.n_demos == 2
+    np.testing.assert_allclose(two.positions[1], lasa_sine.positions[3] * 1e-3)
+
+
+# --------------------------------------------------------------------------- derivative estimation
+def noisy_sine(noise: float, seed: int = 0, dt: float = 0.01, duration: float = 2.0):
+    omega = np.pi
+    t = np.arange(0.0, duration + dt / 2, dt)
+    q = np.sin(omega * t) + noise * np.random.default_rng(seed).standard_normal(t.size)
+    return t, q, omega * np.cos(omega * t), -omega**2 * np.sin(omega * t)
+
+
+def rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
+@pytest.mark.parametrize("window", [11, 21])
+def test_savgol_derivatives_of_noisy_sine_beat_finite_differences(window):
+    dt = 0.01
+    t, q, velocity, acceleration = noisy_sine(1e-3, dt=dt)
+    demos = DemoSet.from_arrays([q], dt=dt, savgol_window=window)
+    (kin,) = demos.kinematics()
+    assert isinstance(kin, Trajectory)
+    np.testing.assert_array_equal(kin.q[:, 0], q)
+    vel_error = rms(kin.qd[:, 0] - velocity)
+    acc_error = rms(kin.qdd[:, 0] - acceleration)
+    fd_vel_error = rms(np.gradient(q, dt) - velocity)
+    fd_acc_error = rms(np.gradient(np.gradient(q, dt), dt) - acceleration)
+    # measured (window 11 / 21): vel 0.026 / 0.0094 vs FD 0.073; acc 0.80 / 0.20 vs FD 6.4
+    assert vel_error < 0.5 * fd_vel_error
+    assert acc_error < 0.2 * fd_acc_error
+    assert vel_error < 0.05 * np.pi * (0.4 if window == 21 else 1.0)     # < 1.6 % / 0.6 % of peak
+    assert acc_error < 0.15 * np.pi**2 * (0.4 if window == 21 else 1.0)  # < 15 % / 6 % of peak
+
+
+def test_savgol_derivatives_exact_for_a_cubic():
+    t = np.linspace(0.0, 1.0, 101)
+    q = np.column_stack([1 + 2 * t - 3 * t**2 + 0.5 * t**3, t**2])
+    (kin,) = DemoSet.from_arrays([q], times=[t]).kinematics()
+    np.testing.assert_allclose(kin.qd[:, 0], 2 - 6 * t + 1.5 * t**2, atol=1e-9)
+    np.testing.assert_allclose(kin.qdd[:, 0], -6 + 3 * t, atol=1e-7)
+    np.testing.assert_allclose(kin.qdd[:, 1], 2.0, atol=1e-7)
+
+
+def test_non_uniform_times_are_resampled_onto_a_uniform_grid():
+    rng = np.random.default_rng(4)
+    steps = rng.uniform(0.005, 0.015, 199)
+    t = 1.5 + np.concatenate([[0.0], np.cumsum(steps)])          # jittered, not starting at 0
+    omega = 2.0
+    q = np.column_stack([np.sin(omega * t), np.cos(omega * t)])
+    (kin,) = DemoSet.from_arrays([q], times=[t], savgol_window=21).kinematics()
+    assert kin.t.size == t.size
+    grid = np.linspace(t[0], t[-1], t.size)
+    np.testing.assert_allclose(kin.t, grid - t[0], atol=1e-12)
+    assert kin.t[0] == 0.0
+    np.testing.assert_allclose(np.diff(kin.t), np.diff(kin.t)[0], rtol=1e-9)
+    np.testing.assert_allclose(kin.q[:, 0], np.interp(grid, t, q[:, 0]), atol=1e-12)
+    # derivatives of the resampled signal still follow the analytic ones
+    np.testing.assert_allclose(kin.qd[:, 0], omega * np.cos(omega * grid), atol=5e-3)
+    np.testing.assert_allclose(kin.qdd[:, 1], -omega**2 * np.cos(omega * grid), atol=0.1)
+
+
+def test_nearly_uniform_times_are_not_resampled():
+    t = np.arange(100) * 0.01
+    t[1:-1] += 1e-6                                               # 0.01 % jitter < 0.1 % tolerance
+    q = np.sin(t)[:, None]
+    (kin,) = DemoSet.from_arrays([q], times=[t]).kinematics()
+    np.testing.assert_array_equal(kin.q, q)
+    np.testing.assert_array_equal(kin.t, t - t[0])
