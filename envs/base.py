@@ -1,0 +1,232 @@
+"""The Gymnasium environment loop shared by every Baxter task (dm_control's Environment role).
+
+:class:`BaxterEnv` owns only the loop: it builds the robot (:mod:`envs.robot`) plus
+the task's scene, applies the action (left-arm joint torques, N·m), steps MuJoCo
+at 1 kHz, and assembles observations. Everything task-specific (scene objects,
+default reference, reward, termination, extra observations and reset options)
+lives in a :class:`envs.tasks.base.Task`.
+
+Observation (``Dict``; every entry float64):
+
+============ ======= ===== =====================================================
+key          shape   unit  meaning
+============ ======= ===== =====================================================
+``qpos``     (7,)    rad   left-arm joint angles s0, s1, e0, e1, w0, w1, w2
+``qvel``     (7,)    rad/s joint velocities
+``q_ref``    (7,)    rad   reference position at the current time
+``qd_ref``   (7,)    rad/s reference velocity
+``qdd_ref``  (7,)    rad/s² reference acceleration
+``time``     (1,)    s     time since reset
+``task``     (n,)    -     the task's state (see each task's docstring)
+============ ======= ===== =====================================================
+
+Action: ``Box(-effort, effort, (7,))`` joint torques in N·m (effort limits 50,
+50, 50, 50, 15, 15, 15; s1's is a parameter). Out-of-range actions are clipped;
+NaN or inf raise ``ValueError``. The built-in gravity compensation of the robot's
+own links is added by the simulator (as on the real robot) and never covers the
+payload or held objects. :class:`envs.wrappers.NormalizedTorque` rescales the
+action to [-1, 1] for RL agents.
+
+Reset options (``reset(options={...})``), validated: ``reference`` (a
+``Trajectory``, a dict or tuple of t, q, qd, qdd), ``payload_mass`` (kg, >= 0),
+``initial_qpos`` ((7,) rad within the joint limits) and the task's own keys
+(``cup_pos`` for pouring). Unknown keys are an error. The same seed gives the
+same episode.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from dmp_pipeline import Trajectory
+
+from .reference import JointReference, ReferenceError
+from .robot import BaxterConfig, BaxterPhysics, build_spec, compile_model
+from .tasks.base import Task
+
+COMMON_OPTIONS = ("reference", "payload_mass", "initial_qpos")
+
+
+class OptionError(ValueError):
+    """A bad ``reset(options=...)`` entry; the message names the key."""
+
+
+def _vector(name: str, value: object, size: int) -> np.ndarray:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise OptionError(f"option {name!r} must be {size} numbers, got {value!r}") from None
+    if array.shape != (size,):
+        raise OptionError(f"option {name!r} must have shape ({size},), got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise OptionError(f"option {name!r} contains NaN or inf")
+    return array
+
+
+class BaxterEnv(gym.Env):
+    """Left-arm torque control of a simulated Baxter on one :class:`Task`.
+
+    Parameters
+    ----------
+    task : Task
+        What the episode is about (scene, reference, reward).
+    render_mode : {"rgb_array", None}
+        ``"rgb_array"`` renders offscreen (set ``MUJOCO_GL=egl`` on a headless machine).
+    gravity_compensation : bool
+        Built-in gravity compensation of the robot's own links (default on).
+    s1_effort_limit : float
+        Effort limit of s1 in N·m (50 in baxter_common v1.2.0; older URDFs say 100).
+    damping, armature, frictionloss : float
+        Joint parameters (see :class:`envs.robot.BaxterConfig` for the defaults' reasons).
+    render_size : (int, int)
+        Height and width of rendered frames in pixels.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    def __init__(self, task: Task, *, render_mode: str | None = None,
+                 gravity_compensation: bool = True, s1_effort_limit: float = 50.0,
+                 damping: float | None = None, armature: float | None = None,
+                 frictionloss: float | None = None, render_size: tuple[int, int] = (480, 640)) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.task = task
+        self.render_mode = render_mode
+        self.render_size = render_size
+        joint_kwargs = {k: v for k, v in (("damping", damping), ("armature", armature),
+                                          ("frictionloss", frictionloss)) if v is not None}
+        self.config = BaxterConfig(payload_mass=task.default_payload_mass,
+                                   gravity_compensation=gravity_compensation,
+                                   s1_effort_limit=s1_effort_limit, **joint_kwargs)
+        spec = build_spec(self.config)
+        task.build(spec)
+        self.physics = BaxterPhysics(compile_model(spec))
+        self.model, self.data = self.physics.model, self.physics.data
+        self.handles = self.physics.handles
+        self.control_dt = float(self.model.opt.timestep)
+        task.bind(self.physics)
+        effort = self.handles.effort_limits.astype(float)
+        self.action_space = spaces.Box(-effort, effort, dtype=np.float64)
+        limits = self.handles.joint_limits
+        inf7 = np.full(7, np.inf)
+        self.observation_space = spaces.Dict({
+            "qpos": spaces.Box(limits[:, 0] - 0.1, limits[:, 1] + 0.1, dtype=np.float64),
+            "qvel": spaces.Box(-inf7, inf7, dtype=np.float64),
+            "q_ref": spaces.Box(limits[:, 0] - 0.1, limits[:, 1] + 0.1, dtype=np.float64),
+            "qd_ref": spaces.Box(-inf7, inf7, dtype=np.float64),
+            "qdd_ref": spaces.Box(-inf7, inf7, dtype=np.float64),
+            "time": spaces.Box(0.0, np.inf, (1,), dtype=np.float64),
+            "task": task.observation_space(),
+        })
+        self._qpos_adr = self.handles.qpos_adr
+        self._dof_adr = self.handles.dof_adr
+        self._act_ids = self.handles.actuator_ids
+        self._low, self._high = -effort, effort
+        self._default_reference = task.default_reference(self.physics)
+        self.reference: JointReference | None = None
+        self._step = 0
+        self._renderer: mujoco.Renderer | None = None
+
+    # ------------------------------------------------------------------ episode
+    def reset(self, *, seed: int | None = None,
+              options: dict[str, Any] | None = None) -> tuple[dict, dict]:
+        super().reset(seed=seed)
+        options = dict(options or {})
+        allowed = COMMON_OPTIONS + self.task.option_keys
+        unknown = sorted(set(options) - set(allowed))
+        if unknown:
+            raise OptionError(f"unknown reset option(s) {', '.join(map(repr, unknown))}; "
+                              f"allowed: {', '.join(allowed)}")
+        mujoco.mj_resetData(self.model, self.data)
+        mass = options.get("payload_mass", self.task.default_payload_mass)
+        if isinstance(mass, bool) or not isinstance(mass, (int, float, np.floating, np.integer)) \
+                or not np.isfinite(mass) or mass < 0:
+            raise OptionError(f"option 'payload_mass' must be a number of kg >= 0, got {mass!r}")
+        self.physics.set_payload_mass(float(mass))
+        reference = options.get("reference", self._default_reference)
+        try:
+            self.reference = JointReference.from_option(
+                reference, self.control_dt, self.task.episode_duration(reference), 7)
+        except ReferenceError as exc:
+            raise OptionError(f"option 'reference': {exc}") from None
+        if "initial_qpos" in options:
+            qpos = _vector("initial_qpos", options["initial_qpos"], 7)
+            limits = self.handles.joint_limits
+            outside = (qpos < limits[:, 0]) | (qpos > limits[:, 1])
+            if np.any(outside):
+                joint = self.handles.joint_names[int(np.argmax(outside))]
+                raise OptionError(f"option 'initial_qpos': {joint} is outside its joint limits")
+        else:
+            qpos = self.reference.q[0] + self.np_random.uniform(-1e-3, 1e-3, 7)
+            qpos = np.clip(qpos, self.handles.joint_limits[:, 0], self.handles.joint_limits[:, 1])
+        self.data.qpos[self._qpos_adr] = qpos
+        self.data.qvel[self._dof_adr] = 0.0
+        self.data.ctrl[:] = 0.0
+        self.task.initialize_episode(self.physics, self.np_random, options)
+        mujoco.mj_forward(self.model, self.data)
+        self._step = 0
+        return self._observation(), self.task.info(self.physics)
+
+    def step(self, action: np.ndarray) -> tuple[dict, float, bool, bool, dict]:
+        if self.reference is None:
+            raise RuntimeError("call reset() before step()")
+        torque = np.asarray(action, dtype=float)
+        if torque.shape != (7,):
+            raise ValueError(f"action must have shape (7,) (N·m), got {torque.shape}")
+        if not np.all(np.isfinite(torque)):
+            raise ValueError("action contains NaN or inf")
+        self.data.ctrl[self._act_ids] = np.clip(torque, self._low, self._high)
+        mujoco.mj_step(self.model, self.data)
+        self._step += 1
+        self.task.after_step(self.physics, self._step * self.control_dt)
+        reward, info = self.task.reward(self.physics)
+        terminated = self.task.terminated(self.physics)
+        truncated = self._step >= self.reference.n_steps
+        if truncated or terminated:
+            info = {**info, **self.task.info(self.physics)}
+        return self._observation(), reward, terminated, truncated, info
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        q_ref, qd_ref, qdd_ref = self.reference.at_step(self._step)
+        return {
+            "qpos": self.data.qpos[self._qpos_adr],
+            "qvel": self.data.qvel[self._dof_adr],
+            "q_ref": q_ref.copy(),
+            "qd_ref": qd_ref.copy(),
+            "qdd_ref": qdd_ref.copy(),
+            "time": np.array([self._step * self.control_dt]),
+            "task": self.task.observation(self.physics),
+        }
+
+    @property
+    def time(self) -> float:
+        """Time since reset in s."""
+        return self._step * self.control_dt
+
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            height, width = self.render_size
+            self._renderer = mujoco.Renderer(self.model, height=height, width=width)
+        self._renderer.update_scene(self.data, camera=self.task.camera)
+        return self._renderer.render().copy()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def as_trajectory(value: Trajectory | JointReference) -> Trajectory:
+    """A :class:`Trajectory` view of a :class:`JointReference` (for logging and metrics)."""
+    if isinstance(value, Trajectory):
+        return value
+    t = np.arange(value.q.shape[0]) * value.control_dt
+    return Trajectory(t, value.q, value.qd, value.qdd)

@@ -1,0 +1,118 @@
+"""The task interface (dm_control's Task role): scene, reference, reward, termination.
+
+A task adds its objects to the robot's :class:`mujoco.MjSpec` before compiling
+(:meth:`Task.build`), looks up their ids once compiled (:meth:`Task.bind`), and is
+then asked for the default reference, the episode's initial state, the task's
+observation, the reward and the end-of-episode info. A new task is one small
+file implementing these methods.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from dmp_pipeline import Trajectory
+
+from ..robot import BaxterPhysics
+
+#: Height (m, base frame) of the table top used by the pouring and drawing tasks.
+TABLE_TOP_Z = -0.22
+#: Table extent: centre (x, y) and half sizes (m, base frame).
+TABLE_CENTRE = (0.75, 0.25)
+TABLE_HALF = (0.35, 0.55)
+
+
+def add_table(spec: mujoco.MjSpec, top_z: float = TABLE_TOP_Z) -> None:
+    """Add a static table (a box, top at ``top_z``) and a floor-level camera that sees arm and table."""
+    thickness = 0.04
+    spec.worldbody.add_geom(
+        name="table", type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[TABLE_HALF[0], TABLE_HALF[1], thickness / 2],
+        pos=[TABLE_CENTRE[0], TABLE_CENTRE[1], top_z - thickness / 2],
+        rgba=[0.55, 0.4, 0.25, 1.0], friction=[0.8, 0.005, 0.0001])
+
+
+def add_overview_camera(spec: mujoco.MjSpec) -> None:
+    """A fixed camera looking at the left arm's workspace from the front-left."""
+    spec.worldbody.add_camera(name="overview", pos=[2.0, 1.3, 0.9],
+                              xyaxes=[-0.55, 0.83, 0.0, -0.3, -0.2, 0.93])
+    spec.worldbody.add_light(name="key", pos=[1.0, 0.5, 2.0], dir=[0.0, 0.0, -1.0],
+                             diffuse=[0.8, 0.8, 0.8])
+
+
+class Task:
+    """Base class of the Baxter tasks; subclasses override what they need.
+
+    Class attributes
+    ----------------
+    name : str
+        Short name (``"track"``, ``"pour"``, ``"draw"``).
+    default_payload_mass : float
+        Payload at the tool point in kg unless ``reset(options={"payload_mass": ...})``.
+    option_keys : tuple of str
+        The task's own reset options (beyond ``reference``, ``payload_mass``, ``initial_qpos``).
+    camera : str
+        Camera used by ``render()``.
+    settle_time : float
+        Seconds the episode runs past the end of the reference (holding its last sample).
+    """
+
+    name = "task"
+    default_payload_mass = 0.0
+    option_keys: tuple[str, ...] = ()
+    camera = "overview"
+    settle_time = 0.0
+
+    def build(self, spec: mujoco.MjSpec) -> None:
+        """Add the task's objects to the robot's spec (before compiling)."""
+        add_overview_camera(spec)
+
+    def bind(self, physics: BaxterPhysics) -> None:
+        """Look up ids of the task's objects in the compiled model."""
+
+    def default_reference(self, physics: BaxterPhysics) -> Trajectory:
+        """The reference used when ``reset`` gets none."""
+        raise NotImplementedError
+
+    def episode_duration(self, reference: object) -> float:
+        """Episode length in s for a given reference: its duration plus ``settle_time``."""
+        if isinstance(reference, Trajectory):
+            duration = reference.duration
+        elif isinstance(reference, dict) and "t" in reference:
+            duration = float(np.ptp(np.asarray(reference["t"], dtype=float)))
+        elif isinstance(reference, (tuple, list)) and len(reference) == 4:
+            duration = float(np.ptp(np.asarray(reference[0], dtype=float)))
+        else:
+            duration = 0.0
+        return duration + self.settle_time
+
+    def initialize_episode(self, physics: BaxterPhysics, rng: np.random.Generator,
+                           options: dict[str, Any]) -> None:
+        """Set the task's initial state (after the arm's state is set, before ``mj_forward``)."""
+
+    def observation_space(self) -> spaces.Box:
+        """Space of the ``task`` observation entry."""
+        return spaces.Box(-np.inf, np.inf, (3,), dtype=np.float64)
+
+    def observation(self, physics: BaxterPhysics) -> np.ndarray:
+        """The ``task`` observation entry; default: the tool point position (m, base frame)."""
+        return physics.data.site_xpos[physics.handles.tool_site_id].copy()
+
+    def after_step(self, physics: BaxterPhysics, time: float) -> None:
+        """Called after every physics step (e.g. to record an ink trace)."""
+
+    def reward(self, physics: BaxterPhysics) -> tuple[float, dict[str, float]]:
+        """``(reward, terms)``: the terms sum to the reward."""
+        return 0.0, {}
+
+    def terminated(self, physics: BaxterPhysics) -> bool:
+        """Whether the episode ended in a terminal state."""
+        return False
+
+    def info(self, physics: BaxterPhysics) -> dict[str, Any]:
+        """Summary of the episode so far (returned by ``reset`` and at the episode's end)."""
+        return {}
