@@ -323,7 +323,7 @@ class GMMDMP(DMPModel):
     """
 
     def __init__(self, max_components: int = 10, *, n_components: int | None = None,
-                 phase_coordinate: str = "log", reg_covar: float = 1e-6, tol: float = 1e-5,
+                 phase_coordinate: str = "log", reg_covar: float = 1e-6, tol: float = 1e-4,
                  max_iter: int = 500, n_init: int = 1, random_state: int = 0, l1: float = 25.0, l2: float = 10.0,
                  alpha1: float = 8.0, alpha2: float = 8.0,
                  amplitude_threshold: float = 1e-3, amplitude_ratio: float = 0.2,
