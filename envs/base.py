@@ -36,6 +36,7 @@ same episode.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import gymnasium as gym
@@ -123,13 +124,15 @@ class BaxterEnv(gym.Env):
             "time": spaces.Box(0.0, np.inf, (1,), dtype=np.float64),
             "task": task.observation_space(),
         })
-        self._qpos_adr = self.handles.qpos_adr
-        self._dof_adr = self.handles.dof_adr
-        self._act_ids = self.handles.actuator_ids
+        self._qpos_adr = _as_slice(self.handles.qpos_adr)
+        self._dof_adr = _as_slice(self.handles.dof_adr)
+        self._act_ids = _as_slice(self.handles.actuator_ids)
+        self._ctrl_view = self.data.ctrl[self._act_ids] if isinstance(self._act_ids, slice) else None
         self._low, self._high = -effort, effort
         self._default_reference = task.default_reference(self.physics)
         self.reference: JointReference | None = None
         self._step = 0
+        self._n_steps = 0
         self._renderer: mujoco.Renderer | None = None
 
     # ------------------------------------------------------------------ episode
@@ -167,6 +170,7 @@ class BaxterEnv(gym.Env):
         self.data.qpos[self._qpos_adr] = qpos
         self.data.qvel[self._dof_adr] = 0.0
         self.data.ctrl[:] = 0.0
+        self._n_steps = self.reference.n_steps
         self.task.initialize_episode(self.physics, self.np_random, options)
         mujoco.mj_forward(self.model, self.data)
         self._step = 0
@@ -178,28 +182,38 @@ class BaxterEnv(gym.Env):
         torque = np.asarray(action, dtype=float)
         if torque.shape != (7,):
             raise ValueError(f"action must have shape (7,) (N·m), got {torque.shape}")
-        if not np.all(np.isfinite(torque)):
+        if not math.isfinite(torque @ torque):
             raise ValueError("action contains NaN or inf")
-        self.data.ctrl[self._act_ids] = np.clip(torque, self._low, self._high)
+        if self._ctrl_view is not None:
+            np.minimum(np.maximum(torque, self._low), self._high, out=self._ctrl_view)
+        else:
+            self.data.ctrl[self._act_ids] = np.minimum(np.maximum(torque, self._low), self._high)
         mujoco.mj_step(self.model, self.data)
         self._step += 1
-        self.task.after_step(self.physics, self._step * self.control_dt)
-        reward, info = self.task.reward(self.physics)
-        terminated = self.task.terminated(self.physics)
-        truncated = self._step >= self.reference.n_steps
+        task = self.task
+        task.after_step(self.physics, self._step * self.control_dt)
+        reward, info = task.reward(self.physics)
+        terminated = task.terminated(self.physics)
+        truncated = self._step >= self._n_steps
         if truncated or terminated:
             info = {**info, **self.task.info(self.physics)}
         return self._observation(), reward, terminated, truncated, info
 
     def _observation(self) -> dict[str, np.ndarray]:
-        q_ref, qd_ref, qdd_ref = self.reference.at_step(self._step)
+        step = self._step
+        reference = self.reference
+        if step <= self._n_steps:
+            q_ref, qd_ref, qdd_ref = reference.q[step], reference.qd[step], reference.qdd[step]
+        else:
+            q_ref, qd_ref, qdd_ref = reference.at_step(step)
+        data = self.data
         return {
-            "qpos": self.data.qpos[self._qpos_adr],
-            "qvel": self.data.qvel[self._dof_adr],
+            "qpos": data.qpos[self._qpos_adr].copy(),
+            "qvel": data.qvel[self._dof_adr].copy(),
             "q_ref": q_ref.copy(),
             "qd_ref": qd_ref.copy(),
             "qdd_ref": qdd_ref.copy(),
-            "time": np.array([self._step * self.control_dt]),
+            "time": np.array([step * self.control_dt]),
             "task": self.task.observation(self.physics),
         }
 
@@ -222,6 +236,14 @@ class BaxterEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
+    """A slice for contiguous indices (views are faster to read and write), else the indices."""
+    indices = np.asarray(indices)
+    if indices.size and np.array_equal(indices, np.arange(indices[0], indices[0] + indices.size)):
+        return slice(int(indices[0]), int(indices[0]) + indices.size)
+    return indices
 
 
 def as_trajectory(value: Trajectory | JointReference) -> Trajectory:

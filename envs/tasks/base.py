@@ -36,12 +36,29 @@ def add_table(spec: mujoco.MjSpec, top_z: float = TABLE_TOP_Z) -> None:
         rgba=[0.55, 0.4, 0.25, 1.0], friction=[0.8, 0.005, 0.0001])
 
 
+def look_at(eye: tuple[float, float, float], target: tuple[float, float, float]) -> list[float]:
+    """MuJoCo ``xyaxes`` of a camera at ``eye`` looking at ``target`` (base frame, m), z up."""
+    forward = np.asarray(target, float) - np.asarray(eye, float)
+    forward /= np.linalg.norm(forward)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    return [*right.tolist(), *up.tolist()]
+
+
 def add_overview_camera(spec: mujoco.MjSpec) -> None:
-    """A fixed camera looking at the left arm's workspace from the front-left."""
-    spec.worldbody.add_camera(name="overview", pos=[2.0, 1.3, 0.9],
-                              xyaxes=[-0.55, 0.83, 0.0, -0.3, -0.2, 0.93])
-    spec.worldbody.add_light(name="key", pos=[1.0, 0.5, 2.0], dir=[0.0, 0.0, -1.0],
-                             diffuse=[0.8, 0.8, 0.8])
+    """Floor, lights and a fixed camera ``overview`` that shows the left arm and the table."""
+    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3.0, 3.0, 0.1],
+                            pos=[0.5, 0.3, -0.93], rgba=[0.75, 0.75, 0.78, 1.0],
+                            contype=0, conaffinity=0)
+    eye = (1.75, 1.35, 0.85)
+    spec.worldbody.add_camera(name="overview", pos=list(eye), xyaxes=look_at(eye, (0.45, 0.2, 0.0)),
+                              fovy=50.0)
+    spec.worldbody.add_light(name="key", pos=[1.5, 0.0, 2.5], dir=[-0.4, 0.1, -1.0],
+                             diffuse=[0.5, 0.5, 0.5], specular=[0.1, 0.1, 0.1])
+    spec.worldbody.add_light(name="fill", pos=[0.0, 1.5, 2.0], dir=[0.3, -0.5, -1.0],
+                             diffuse=[0.4, 0.4, 0.4], specular=[0.0, 0.0, 0.0])
+    spec.visual.headlight.ambient = [0.35, 0.35, 0.35]
 
 
 class Task:

@@ -1,0 +1,48 @@
+"""``BaxterDraw-v0``: the section V-B2 drawing task (see :mod:`envs.tasks.draw`)."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from .base import BaxterEnv
+from .tasks.draw import DRAW_DURATION, DrawTask
+
+
+class BaxterDrawEnv(BaxterEnv):
+    """Draw the target sinusoid on the paper with a pen held in the left gripper.
+
+    Spaces, options and units: see :mod:`envs.base`; the ``task`` observation entry is
+    (4,) float64: pen tip x, y, z (m, base frame) and touching (1.0 / 0.0). The reward has
+    the terms ``coverage`` and ``stray`` (see :mod:`envs.tasks.draw`). At the episode's end
+    ``info`` holds ``ink`` ((n, 2) m), ``ink_error`` (m), ``target_error`` (m),
+    ``ink_coverage``, ``ink_length`` (m), ``ink_strokes`` and ``max_depth`` (m).
+    Payload default 0 kg (the 10 g pen is modelled as its own body).
+
+    Parameters
+    ----------
+    duration : float
+        Drawing time (s) of the default reference (the ideal curve), default 6.
+    coverage_weight, stray_weight : float
+        Reward weights (per unit coverage; per metre of stray ink), default 1 and 5.
+    camera : {"overview", "paper"}
+        Camera of ``render()``; the ink is drawn into the rendered scene.
+    **kwargs
+        Passed to :class:`envs.base.BaxterEnv` (``render_mode``, ``render_size``, ...).
+    """
+
+    def __init__(self, *, duration: float = DRAW_DURATION, coverage_weight: float = 1.0,
+                 stray_weight: float = 5.0, camera: str = "overview", **kwargs) -> None:
+        super().__init__(DrawTask(duration, coverage_weight=coverage_weight, stray_weight=stray_weight,
+                                  camera=camera), **kwargs)
+
+    def render(self) -> np.ndarray | None:
+        """An (H, W, 3) uint8 frame with the ink trace drawn on the paper (``rgb_array`` mode)."""
+        if self.render_mode != "rgb_array":
+            return None
+        if self._renderer is None:
+            height, width = self.render_size
+            self._renderer = mujoco.Renderer(self.model, height=height, width=width)
+        self._renderer.update_scene(self.data, camera=self.task.camera)
+        self.task.draw_ink(self._renderer.scene)
+        return self._renderer.render().copy()

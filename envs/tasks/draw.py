@@ -1,0 +1,505 @@
+"""Drawing task of the paper's section V-B2 (figs. 13-15): draw a sinusoid on paper with a pen.
+
+Geometry (m, base frame; the table top is at :data:`~envs.tasks.base.TABLE_TOP_Z` = -0.22):
+
+* **Paper**: an A4 sheet (0.210 m along x by 0.297 m along y, 1 mm thick, visual only: it
+  does not collide) centred at (0.65, 0.20) on the table; its surface is at
+  :data:`PAPER_Z` = -0.219.
+* **Target curve** (printed on the paper in light grey): one period of the sinusoid
+  ``x = 0.65 + 0.03 sin(2 pi (y - 0.10) / 0.20)`` for y from 0.10 to 0.30 (amplitude
+  :data:`TARGET_AMPLITUDE` 30 mm, wavelength :data:`TARGET_WAVELENGTH` 0.20 m, arc length
+  0.275 m), drawn in the +y direction.
+* **Pen**: a capsule of radius 5 mm and 10 g held rigidly in the gripper: the body ``pen``
+  (``gravcomp = 0``, a held object) sits at the tool point and the pen points down the tool z
+  axis, so with the gripper pointing down (:data:`~envs.robot.GRIPPER_DOWN`) it is vertical.
+  Its tip, the site ``"pen_tip"``, is :data:`PEN_LENGTH` = 0.10 m below the tool point, so the
+  tip is on the paper when the tool point is at :data:`DRAW_TOOL_Z` = -0.119. The default
+  payload is 0 kg (the pen's own mass is the only held load).
+
+Contact model (a tolerance band, no paper collision): the pen does not collide with anything
+(``contype = conaffinity = 0``); it *touches* the paper when its tip is over the sheet and at
+most :data:`INK_TOLERANCE` (2 mm) above the paper surface. Below the surface the tip is taken
+as pressing on the paper (a pen with a spring-loaded tip; the depth is not resisted but is
+reported as ``info["max_depth"]``). A few mm of tracking error therefore neither lifts the pen
+nor pushes the arm into the table: the gripper stays about 0.10 m above the table. References
+press the tip :data:`PRESS_DEPTH` (1 mm) below the surface, as a person presses a pen.
+
+Ink: while touching, the tip's (x, y) is appended to the trace whenever it is at least
+:data:`INK_SPACING` (0.5 mm) from the last ink point or starts a new stroke (pen down), so
+the ink is sampled by arc length, not by time (a resting pen adds no points).
+
+Metrics (pure functions, used alike for the ink and for a demonstration's tool path):
+
+* :func:`curve_error`: mean distance (m) from the points to the target curve (exact
+  point-to-polyline distance on a 0.03 mm polyline), the ``ink_error``;
+* :func:`target_error`: mean distance (m) from the target curve (1000 samples uniform in arc
+  length) to the nearest point, which penalises missing parts;
+* :func:`coverage`: fraction of those target samples within :data:`COVERAGE_TOLERANCE`
+  (3 mm) of a point;
+* :func:`path_error`: ``curve_error(trace_points(xy))``, the ink error a path would leave if
+  it were inked (the demonstrations' measure);
+* :func:`mean_squared_jerk`: mean of |third difference|^2 / dt^6 (m^2/s^6) of a path
+  resampled at 100 Hz.
+
+Task observation (``obs["task"]``, float64, shape (4,)):
+
+===== ========= ====== ==================================================
+index name      unit   meaning
+===== ========= ====== ==================================================
+0-2   tip       m      pen tip position (base frame)
+3     touching  -      1.0 while the tip touches the paper, else 0.0
+===== ========= ====== ==================================================
+
+Reward (terms sum to the reward, returned per step in ``info``):
+
+* ``coverage = coverage_weight * (target samples newly covered this step) / 1000``: the
+  episode's sum is ``coverage_weight`` times the final coverage;
+* ``stray = -stray_weight * (new ink points farther than 3 mm from the target) *
+  INK_SPACING``: minus ``stray_weight`` per metre of ink off the curve.
+
+End-of-episode ``info`` (also at reset, empty): ``ink`` ((n, 2) m), ``ink_error`` (m, NaN
+without ink), ``target_error`` (m, NaN without ink), ``ink_coverage`` ([0, 1]),
+``ink_length`` (m, sum of the distances between successive ink points of a stroke),
+``ink_strokes`` (pen-downs) and ``max_depth`` (m, deepest tip position below the paper
+surface while over the paper, 0 if never below).
+
+The default reference draws the ideal curve: 0.2 s at rest at the start, 6 s along the curve
+with a minimum-jerk progress in y, 0.3 s at rest at the end, with the gripper pointing down;
+IK every 10 ms and a cubic spline (:func:`task_to_joint_reference`).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from scipy.interpolate import interp1d
+from scipy.spatial import cKDTree
+
+from dmp_pipeline import Trajectory
+
+from ..robot import GRIPPER_DOWN, TOOL_OFFSET, BaxterPhysics
+from .base import TABLE_TOP_Z, Task, add_table
+from .track import joint_reference_from_path
+
+# ----------------------------------------------------------------------------- geometry (m)
+#: Paper extent along base x and y (A4, long side along y).
+PAPER_SIZE = (0.210, 0.297)
+#: Paper centre (x, y), base frame.
+PAPER_CENTRE = (0.65, 0.20)
+PAPER_THICKNESS = 0.001
+#: Height of the paper surface (base frame).
+PAPER_Z = TABLE_TOP_Z + PAPER_THICKNESS
+
+#: Pen: length from the tool point to the tip, radius, mass (kg).
+PEN_LENGTH = 0.10
+PEN_RADIUS = 0.005
+PEN_MASS = 0.01
+#: Pen length above the tool point (inside the gripper), visual.
+PEN_GRIP = 0.03
+#: Tool-point height at which the pen tip is on the paper surface (gripper pointing down).
+DRAW_TOOL_Z = PAPER_Z + PEN_LENGTH
+
+#: Target sinusoid x = TARGET_X + TARGET_AMPLITUDE sin(2 pi (y - TARGET_Y_START) / TARGET_WAVELENGTH).
+TARGET_X = 0.65
+TARGET_AMPLITUDE = 0.03
+TARGET_WAVELENGTH = 0.20
+TARGET_Y_START = 0.10
+TARGET_Y_END = 0.30
+
+#: The tip touches when it is at most this high above the paper surface.
+INK_TOLERANCE = 0.002
+#: Minimum distance between successive ink points of a stroke.
+INK_SPACING = 0.0005
+#: A target sample is covered when an ink point is this close.
+COVERAGE_TOLERANCE = 0.003
+#: How far below the paper surface references put the tip (a pressed pen).
+PRESS_DEPTH = 0.001
+
+# ----------------------------------------------------------------------------- timing (s)
+DRAW_DURATION = 6.0
+HOLD_START = 0.2
+HOLD_END = 0.3
+IK_STRIDE = 10
+
+_POLYLINE_SAMPLES = 8001     # target polyline for curve_error (0.03 mm segments)
+N_TARGET_SAMPLES = 1000      # arc-length samples for coverage and target_error
+_RGBA_PAPER = (0.97, 0.97, 0.95, 1.0)
+_RGBA_TARGET = (0.75, 0.75, 0.75, 1.0)
+_RGBA_PEN = (0.1, 0.15, 0.5, 1.0)
+_RGBA_INK = np.array([0.05, 0.2, 0.9, 1.0], dtype=np.float32)
+
+
+# ----------------------------------------------------------------------------- target curve
+def target_x(y: np.ndarray, amplitude: float = TARGET_AMPLITUDE) -> np.ndarray:
+    """x (m) of the target sinusoid at ``y`` (m), any shape; ``amplitude`` in m."""
+    y = np.asarray(y, dtype=float)
+    return TARGET_X + amplitude * np.sin(2.0 * np.pi * (y - TARGET_Y_START) / TARGET_WAVELENGTH)
+
+
+def target_curve(n: int = _POLYLINE_SAMPLES) -> np.ndarray:
+    """The target sinusoid as ``n`` points (n, 2) (x, y in m, base frame), uniform in y."""
+    y = np.linspace(TARGET_Y_START, TARGET_Y_END, int(n))
+    return np.column_stack([target_x(y), y])
+
+
+def _arc_length_samples(curve: np.ndarray, n: int) -> np.ndarray:
+    steps = np.linalg.norm(np.diff(curve, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(steps)])
+    return interp1d(s, curve, axis=0)(np.linspace(0.0, s[-1], n))
+
+
+_POLYLINE = target_curve()
+_POLYLINE.setflags(write=False)
+_POLYLINE_TREE = cKDTree(_POLYLINE)
+#: Target samples (1000, 2) uniform in arc length, for coverage and target_error.
+TARGET_SAMPLES = _arc_length_samples(_POLYLINE, N_TARGET_SAMPLES)
+TARGET_SAMPLES.setflags(write=False)
+_SAMPLES_TREE = cKDTree(TARGET_SAMPLES)
+#: Arc length of the target curve (m).
+TARGET_LENGTH = float(np.linalg.norm(np.diff(_POLYLINE, axis=0), axis=1).sum())
+
+
+# ----------------------------------------------------------------------------- metrics
+def _xy(points: np.ndarray) -> np.ndarray:
+    array = np.asarray(points, dtype=float)
+    if array.ndim != 2 or array.shape[1] < 2:
+        raise ValueError(f"points must have shape (n, 2) or (n, 3) (m, base frame), got {array.shape}")
+    return array[:, :2]
+
+
+def curve_distances(points: np.ndarray) -> np.ndarray:
+    """Distance (m) of each point (n, 2 or 3; only x, y are used) to the target curve, shape (n,).
+
+    Exact distance to the target polyline (0.03 mm segments; it deviates from the sinusoid by
+    nanometres); beyond the curve's ends the distance is to the end point.
+    """
+    xy = _xy(points)
+    if len(xy) == 0:
+        return np.zeros(0)
+    _, nearest = _POLYLINE_TREE.query(xy)
+    best = np.linalg.norm(xy - _POLYLINE[nearest], axis=1)
+    for first in (nearest - 1, nearest):  # the two segments around the nearest vertex
+        ok = (first >= 0) & (first < len(_POLYLINE) - 1)
+        a = _POLYLINE[np.clip(first, 0, len(_POLYLINE) - 2)]
+        b = _POLYLINE[np.clip(first + 1, 1, len(_POLYLINE) - 1)]
+        ab = b - a
+        u = np.clip(np.einsum("ij,ij->i", xy - a, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
+        d = np.linalg.norm(xy - (a + u[:, None] * ab), axis=1)
+        best = np.where(ok, np.minimum(best, d), best)
+    return best
+
+
+def curve_error(points: np.ndarray) -> float:
+    """Mean distance (m) from the points (n, 2 or 3) to the target curve; NaN for no points."""
+    d = curve_distances(points)
+    return float(d.mean()) if d.size else float("nan")
+
+
+def target_error(points: np.ndarray) -> float:
+    """Mean distance (m) from the target samples (uniform in arc length) to the nearest point;
+    NaN for no points."""
+    xy = _xy(points)
+    if len(xy) == 0:
+        return float("nan")
+    d, _ = cKDTree(xy).query(TARGET_SAMPLES)
+    return float(d.mean())
+
+
+def coverage(points: np.ndarray, tolerance: float = COVERAGE_TOLERANCE) -> float:
+    """Fraction of the target samples within ``tolerance`` (m) of some point (n, 2 or 3)."""
+    xy = _xy(points)
+    if len(xy) == 0:
+        return 0.0
+    d, _ = cKDTree(xy).query(TARGET_SAMPLES, distance_upper_bound=tolerance)
+    return float(np.mean(np.isfinite(d)))
+
+
+def trace_points(path: np.ndarray, spacing: float = INK_SPACING) -> np.ndarray:
+    """The ink a continuously touching pen would leave along ``path`` (T, 2 or 3): the first
+    point, then every point at least ``spacing`` (m) from the last kept one; shape (n, 2)."""
+    xy = _xy(path)
+    if len(xy) == 0:
+        return np.zeros((0, 2))
+    kept = [xy[0]]
+    last = xy[0]
+    for point in xy[1:]:
+        if (point[0] - last[0]) ** 2 + (point[1] - last[1]) ** 2 >= spacing * spacing:
+            kept.append(point)
+            last = point
+    return np.array(kept)
+
+
+def path_error(path: np.ndarray) -> float:
+    """Ink error (m) of a tool or tip path (T, 2 or 3): ``curve_error(trace_points(path))``."""
+    return curve_error(trace_points(path))
+
+
+def mean_squared_jerk(t: np.ndarray, positions: np.ndarray, rate: float = 100.0) -> float:
+    """Mean squared jerk (m^2/s^6) of a path: positions (T, d) at times t (T,) s are resampled
+    linearly at ``rate`` Hz, jerk = third difference * rate^3, mean of its squared norm."""
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(positions, dtype=float)
+    if x.ndim == 1:
+        x = x[:, None]
+    if t.ndim != 1 or t.size != x.shape[0]:
+        raise ValueError(f"t (T,) and positions (T, d) must match, got {t.shape} and {x.shape}")
+    grid = np.arange(t[0], t[-1] + 0.5 / rate, 1.0 / rate)
+    grid = grid[grid <= t[-1] + 1e-12]
+    if grid.size < 4:
+        raise ValueError(f"the path must span at least 3 samples at {rate} Hz")
+    resampled = np.column_stack([np.interp(grid, t, x[:, j]) for j in range(x.shape[1])])
+    jerk = np.diff(resampled, n=3, axis=0) * rate ** 3
+    return float(np.mean(np.sum(jerk ** 2, axis=1)))
+
+
+def on_paper(xy: np.ndarray) -> np.ndarray:
+    """Whether points (n, 2 or 3) lie over the paper sheet, shape (n,) bool."""
+    xy = _xy(np.atleast_2d(xy))
+    return ((np.abs(xy[:, 0] - PAPER_CENTRE[0]) <= PAPER_SIZE[0] / 2)
+            & (np.abs(xy[:, 1] - PAPER_CENTRE[1]) <= PAPER_SIZE[1] / 2))
+
+
+def is_touching(tip: np.ndarray) -> bool:
+    """Whether a pen tip at ``tip`` (3,) m touches the paper (over the sheet, <= 2 mm above)."""
+    return bool(tip[2] - PAPER_Z <= INK_TOLERANCE
+                and abs(tip[0] - PAPER_CENTRE[0]) <= PAPER_SIZE[0] / 2
+                and abs(tip[1] - PAPER_CENTRE[1]) <= PAPER_SIZE[1] / 2)
+
+
+# ----------------------------------------------------------------------------- references
+def min_jerk(s: np.ndarray) -> np.ndarray:
+    """Minimum-jerk progress 10 s^3 - 15 s^4 + 6 s^5 of s in [0, 1] (clipped)."""
+    s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
+    return s ** 3 * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def ideal_tool_path(duration: float = DRAW_DURATION, hold_start: float = HOLD_START,
+                    hold_end: float = HOLD_END, dt: float = 0.001) -> tuple[np.ndarray, np.ndarray]:
+    """The ideal drawing as a tool-point path: times (T,) s from 0 and positions (T, 3) m.
+
+    At rest at the curve's start for ``hold_start`` s, ``duration`` s along the curve (y from
+    0.10 to 0.30 m with minimum-jerk progress), at rest at the end for ``hold_end`` s; the
+    tool at :data:`DRAW_TOOL_Z` - :data:`PRESS_DEPTH` (tip pressed 1 mm into the paper).
+    """
+    total = hold_start + duration + hold_end
+    t = np.linspace(0.0, total, int(round(total / dt)) + 1)
+    y = TARGET_Y_START + (TARGET_Y_END - TARGET_Y_START) * min_jerk((t - hold_start) / duration)
+    return t, np.column_stack([target_x(y), y, np.full_like(y, DRAW_TOOL_Z - PRESS_DEPTH)])
+
+
+def task_to_joint_reference(model: mujoco.MjModel, trajectory_xyz: Trajectory | tuple[np.ndarray, np.ndarray],
+                            *, orientation: np.ndarray | None = GRIPPER_DOWN, stride: int = IK_STRIDE,
+                            dt: float = 0.001) -> Trajectory:
+    """Joint reference (7 DOF, rad, sampled every ``dt`` s) for a task-space tool path.
+
+    ``trajectory_xyz`` is a :class:`Trajectory` of tool-point positions (3 DOF, x, y, z in m,
+    base frame; e.g. a GMM-DMP rollout of :func:`envs.demos_draw.draw_demonstrations`' task
+    demos) or a tuple ``(t (T,) s, positions (T, 3) m)``. IK with the gripper pointing down
+    every ``stride`` samples (the rest by joint-space spline and checked), then a cubic spline
+    (:func:`envs.tasks.track.joint_reference_from_path`). Raises
+    :class:`envs.robot.UnreachableTargetError` for a target out of reach.
+    """
+    if isinstance(trajectory_xyz, Trajectory):
+        t, positions = trajectory_xyz.t, trajectory_xyz.q
+    else:
+        t, positions = (np.asarray(a, dtype=float) for a in trajectory_xyz)
+    if positions.ndim != 2 or positions.shape[1] != 3 or t.shape != (positions.shape[0],):
+        raise ValueError(f"the task-space path must be t (T,) and x, y, z positions (T, 3); "
+                         f"got {t.shape} and {positions.shape}")
+    return joint_reference_from_path(model, t, positions, orientation, dt=dt, stride=stride)
+
+
+_MODELS: dict[bytes, mujoco.MjModel] = {}
+
+
+@lru_cache(maxsize=4)
+def _ideal_reference(model_key: bytes, duration: float) -> Trajectory:
+    return task_to_joint_reference(_MODELS[model_key], ideal_tool_path(duration))
+
+
+def ideal_reference(model: mujoco.MjModel, duration: float = DRAW_DURATION) -> Trajectory:
+    """Joint reference of :func:`ideal_tool_path` for ``model`` (cached per kinematic model)."""
+    key = np.concatenate([model.body_pos.ravel(), model.body_quat.ravel(),
+                          model.jnt_range.ravel()]).tobytes()
+    _MODELS.setdefault(key, model)
+    return _ideal_reference(key, float(duration))
+
+
+# ----------------------------------------------------------------------------- scene
+def add_paper(spec: mujoco.MjSpec, target_segments: int = 60) -> None:
+    """Add the paper sheet and the target curve printed on it (visual only, no collisions)."""
+    spec.worldbody.add_geom(
+        name="paper", type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[PAPER_SIZE[0] / 2, PAPER_SIZE[1] / 2, PAPER_THICKNESS / 2],
+        pos=[PAPER_CENTRE[0], PAPER_CENTRE[1], PAPER_Z - PAPER_THICKNESS / 2],
+        contype=0, conaffinity=0, rgba=_RGBA_PAPER)
+    points = target_curve(target_segments + 1)
+    z = PAPER_Z + 0.0002
+    for k in range(target_segments):
+        spec.worldbody.add_geom(
+            name=f"target_{k}", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[0.0008, 0, 0],
+            fromto=[points[k, 0], points[k, 1], z, points[k + 1, 0], points[k + 1, 1], z],
+            contype=0, conaffinity=0, rgba=_RGBA_TARGET)
+
+
+def add_pen(spec: mujoco.MjSpec) -> None:
+    """Add the pen to the hand: body ``pen`` at the tool point (gravcomp 0), site ``pen_tip``."""
+    pen = spec.body("left_hand").add_body(name="pen", pos=[0.0, 0.0, TOOL_OFFSET])
+    span = PEN_LENGTH + PEN_GRIP
+    pen.mass = PEN_MASS
+    pen.ipos = [0.0, 0.0, (PEN_LENGTH - PEN_GRIP) / 2]
+    transverse = PEN_MASS * (span ** 2 / 12 + PEN_RADIUS ** 2 / 4)
+    pen.inertia = [transverse, transverse, PEN_MASS * PEN_RADIUS ** 2 / 2]
+    pen.explicitinertial = True
+    pen.gravcomp = 0.0
+    pen.add_geom(name="pen", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[PEN_RADIUS, 0, 0],
+                 fromto=[0.0, 0.0, -PEN_GRIP, 0.0, 0.0, PEN_LENGTH - PEN_RADIUS],
+                 contype=0, conaffinity=0, rgba=_RGBA_PEN)
+    pen.add_site(name="pen_tip", pos=[0.0, 0.0, PEN_LENGTH], size=[0.002, 0, 0], rgba=[0.9, 0.1, 0.1, 1])
+
+
+def add_paper_camera(spec: mujoco.MjSpec) -> None:
+    """Camera ``"paper"``: in front of the table, looking down at the sheet (robot at the top)."""
+    spec.worldbody.add_camera(name="paper", pos=[1.0, 0.2, 0.42],
+                              xyaxes=[0.0, 1.0, 0.0, -0.878, 0.0, 0.48])
+
+
+# ----------------------------------------------------------------------------- the task
+class DrawTask(Task):
+    """Section V-B2: draw the target sinusoid on the paper with the pen (see the module docstring).
+
+    Parameters
+    ----------
+    duration : float
+        Drawing time (s) of the default reference (plus 0.2 s and 0.3 s at rest).
+    coverage_weight : float
+        Reward per unit of target coverage (the episode's coverage reward sums to this).
+    stray_weight : float
+        Penalty per metre of ink farther than 3 mm from the target.
+    camera : str
+        ``"overview"`` (default) or ``"paper"`` (looking down at the sheet).
+    """
+
+    name = "draw"
+    default_payload_mass = 0.0
+    settle_time = 0.2
+
+    def __init__(self, duration: float = DRAW_DURATION, *, coverage_weight: float = 1.0,
+                 stray_weight: float = 5.0, camera: str = "overview") -> None:
+        if not (np.isfinite(duration) and duration > 0):
+            raise ValueError(f"duration must be a positive number of s, got {duration!r}")
+        if camera not in ("overview", "paper"):
+            raise ValueError(f"camera must be 'overview' or 'paper', got {camera!r}")
+        self.duration = float(duration)
+        self.coverage_weight = float(coverage_weight)
+        self.stray_weight = float(stray_weight)
+        self.camera = camera
+        self._tip_id = -1
+        self.initialize_episode(None, None, {})
+
+    # -- scene ---------------------------------------------------------------------------------
+    def build(self, spec: mujoco.MjSpec) -> None:
+        super().build(spec)
+        add_table(spec)
+        add_paper(spec)
+        add_pen(spec)
+        add_paper_camera(spec)
+
+    def bind(self, physics: BaxterPhysics) -> None:
+        self._tip_id = mujoco.mj_name2id(physics.model, mujoco.mjtObj.mjOBJ_SITE, "pen_tip")
+        if self._tip_id < 0:
+            raise ValueError("the model has no site 'pen_tip'; was it built by DrawTask.build?")
+
+    def default_reference(self, physics: BaxterPhysics) -> Trajectory:
+        return ideal_reference(physics.model, self.duration)
+
+    # -- state ---------------------------------------------------------------------------------
+    def tip_position(self, physics: BaxterPhysics) -> np.ndarray:
+        """Pen tip position (m, base frame), shape (3,), a copy."""
+        return physics.data.site_xpos[self._tip_id].copy()
+
+    def initialize_episode(self, physics: BaxterPhysics | None, rng: np.random.Generator | None,
+                           options: dict[str, Any]) -> None:
+        self._ink: list[np.ndarray] = []
+        self._stroke_start: list[bool] = []
+        self._was_touching = False
+        self._covered = np.zeros(N_TARGET_SAMPLES, dtype=bool)
+        self._new_covered = 0
+        self._new_stray = 0
+        self._max_depth = 0.0
+
+    @property
+    def ink(self) -> np.ndarray:
+        """The ink trace so far (n, 2): tip x, y in m, base frame."""
+        return np.array(self._ink).reshape(-1, 2)
+
+    def after_step(self, physics: BaxterPhysics, time: float) -> None:
+        tip = physics.data.site_xpos[self._tip_id]
+        touching = is_touching(tip)
+        self._new_covered = 0
+        self._new_stray = 0
+        if touching:
+            self._max_depth = max(self._max_depth, float(PAPER_Z - tip[2]))
+            point = tip[:2].copy()
+            new_stroke = not self._was_touching
+            if new_stroke or np.sum((point - self._ink[-1]) ** 2) >= INK_SPACING ** 2:
+                self._ink.append(point)
+                self._stroke_start.append(new_stroke)
+                near = _SAMPLES_TREE.query_ball_point(point, COVERAGE_TOLERANCE)
+                if near:
+                    fresh = ~self._covered[near]
+                    self._new_covered = int(fresh.sum())
+                    self._covered[near] = True
+                else:
+                    self._new_stray = 1
+        self._was_touching = touching
+
+    # -- observation, reward, info -------------------------------------------------------------
+    def observation_space(self) -> spaces.Box:
+        low = np.array([-np.inf, -np.inf, -np.inf, 0.0])
+        high = np.array([np.inf, np.inf, np.inf, 1.0])
+        return spaces.Box(low, high, dtype=np.float64)
+
+    def observation(self, physics: BaxterPhysics) -> np.ndarray:
+        tip = physics.data.site_xpos[self._tip_id]
+        return np.array([tip[0], tip[1], tip[2], 1.0 if is_touching(tip) else 0.0])
+
+    def reward(self, physics: BaxterPhysics) -> tuple[float, dict[str, float]]:
+        terms = {"coverage": self.coverage_weight * self._new_covered / N_TARGET_SAMPLES,
+                 "stray": -self.stray_weight * self._new_stray * INK_SPACING}
+        return float(sum(terms.values())), terms
+
+    def info(self, physics: BaxterPhysics) -> dict[str, Any]:
+        ink = self.ink
+        starts = np.array(self._stroke_start, dtype=bool)
+        steps = np.linalg.norm(np.diff(ink, axis=0), axis=1) if len(ink) > 1 else np.zeros(0)
+        length = float(steps[~starts[1:]].sum()) if steps.size else 0.0
+        return {"ink": ink, "ink_error": curve_error(ink), "target_error": target_error(ink),
+                "ink_coverage": float(self._covered.mean()), "ink_length": length,
+                "ink_strokes": int(starts.sum()), "max_depth": self._max_depth}
+
+    # -- rendering -----------------------------------------------------------------------------
+    def draw_ink(self, scene: mujoco.MjvScene, width: float = 0.0012, max_segments: int = 1500) -> None:
+        """Add the ink trace to a rendering scene as thin blue capsules on the paper."""
+        ink = self.ink
+        if len(ink) < 2:
+            return
+        starts = np.array(self._stroke_start, dtype=bool)
+        every = max(int(np.ceil((len(ink) - 1) / max_segments)), 1)
+        keep = np.unique(np.concatenate([np.arange(0, len(ink), every), [len(ink) - 1],
+                                         np.flatnonzero(starts), np.flatnonzero(starts) - 1]))
+        keep = keep[keep >= 0]
+        z = PAPER_Z + 0.0004
+        for a, b in zip(keep[:-1], keep[1:], strict=True):
+            if starts[a + 1:b + 1].any() or scene.ngeom >= scene.maxgeom:
+                continue
+            geom = scene.geoms[scene.ngeom]
+            mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, np.zeros(3), np.zeros(3),
+                                np.eye(3).ravel(), _RGBA_INK)
+            mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_CAPSULE, width,
+                                 np.array([ink[a, 0], ink[a, 1], z]), np.array([ink[b, 0], ink[b, 1], z]))
+            scene.ngeom += 1
