@@ -21,7 +21,8 @@ key          shape   unit  meaning
 ============ ======= ===== =====================================================
 
 Action: ``Box(-effort, effort, (7,))`` joint torques in N·m (effort limits 50,
-50, 50, 50, 15, 15, 15; s1's is a parameter). Out-of-range actions are clipped;
+50, 50, 50, 15, 15, 15; s1's is a parameter). Out-of-range actions are clipped
+(by MuJoCo's actuator ``ctrlrange``, so ``data.actuator_force`` never exceeds them);
 NaN or inf raise ``ValueError``. The built-in gravity compensation of the robot's
 own links is added by the simulator (as on the real robot) and never covers the
 payload or held objects. :class:`envs.wrappers.NormalizedTorque` rescales the
@@ -184,10 +185,11 @@ class BaxterEnv(gym.Env):
             raise ValueError(f"action must have shape (7,) (N·m), got {torque.shape}")
         if not math.isfinite(torque @ torque):
             raise ValueError("action contains NaN or inf")
+        # the motors are ctrl-limited to the effort limits: MuJoCo clamps the command itself
         if self._ctrl_view is not None:
-            np.minimum(np.maximum(torque, self._low), self._high, out=self._ctrl_view)
+            self._ctrl_view[:] = torque
         else:
-            self.data.ctrl[self._act_ids] = np.minimum(np.maximum(torque, self._low), self._high)
+            self.data.ctrl[self._act_ids] = torque
         mujoco.mj_step(self.model, self.data)
         self._step += 1
         task = self.task

@@ -82,7 +82,9 @@ def test_reference_at_reset_matches_the_start_of_the_reference(env):
 def test_actions_are_clipped_and_bad_actions_refused(env):
     env.reset(seed=0)
     env.step(np.full(7, 1e6))
-    np.testing.assert_allclose(env.unwrapped.data.ctrl[:7], env.unwrapped.action_space.high)
+    unwrapped = env.unwrapped
+    applied = unwrapped.data.actuator_force[unwrapped.handles.actuator_ids]
+    np.testing.assert_allclose(applied, unwrapped.action_space.high)
     with pytest.raises(ValueError, match="NaN or inf"):
         env.step(np.array([np.nan, 0, 0, 0, 0, 0, 0]))
     with pytest.raises(ValueError, match="shape"):
