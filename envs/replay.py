@@ -45,7 +45,7 @@ class ReplayController:
         """Torque (7,) N·m for the environment observation ``obs``."""
         q, qd = obs["qpos"], obs["qvel"]
         gravity = self.physics.holding_torque(q)
-        mujoco.mj_fullM(self.physics.model, self._mass, self.physics.data.qM)
+        mujoco.mj_fullM(self.physics.model, self.physics.data, self._mass)
         inertia = self._mass[np.ix_(self._dof, self._dof)]
         return (gravity + self.kp * (obs["q_ref"] - q) + self.kd * (obs["qd_ref"] - qd)
                 + inertia @ obs["qdd_ref"])

@@ -13,7 +13,7 @@ from envs.base import OptionError
 from envs.wrappers import NormalizedTorque
 
 ENV_IDS = sorted(envs.ENVIRONMENTS)
-FAST_KWARGS = {"BaxterTrack-v0": {"duration": 1.0}}
+FAST_KWARGS = {"BaxterTrack-v0": {"duration": 1.0}, "BaxterPour-v0": {"n_spheres": 4}}
 
 
 def make(env_id: str, **kwargs) -> gym.Env:
@@ -28,7 +28,7 @@ def env(request):
 
 
 def test_all_three_paper_tasks_are_registered():
-    assert {"BaxterTrack-v0"} <= set(ENV_IDS)
+    assert {"BaxterTrack-v0", "BaxterPour-v0"} <= set(ENV_IDS)
     for env_id in ENV_IDS:
         assert env_id in gym.registry
 
