@@ -16,6 +16,7 @@ from gymnasium.envs.registration import register, registry
 ENVIRONMENTS = {
     "BaxterTrack-v0": ("envs.track:BaxterTrackEnv", "track the circle with an unknown 0.94 kg payload"),
     "BaxterPour-v0": ("envs.pour:BaxterPourEnv", "pour spheres from the held container into a cup"),
+    "BaxterDraw-v0": ("envs.draw:BaxterDrawEnv", "draw a sinusoid on paper with a held pen"),
 }
 
 for _env_id, (_entry_point, _summary) in ENVIRONMENTS.items():

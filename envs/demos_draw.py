@@ -3,26 +3,36 @@
 :func:`draw_demonstrations` simulates kinesthetic teaching on a :class:`envs.draw.BaxterDrawEnv`'s
 physics with :func:`envs.kinesthetic.guide` in cartesian mode: the person holds the wrist
 (the compliant hand pulls the tool point towards a plan and holds the gripper pointing down,
-so the recorded motion lags behind the plan) and draws the target sinusoid on the paper,
-"defective and irregular" as in fig. 13(b). Each demonstration's plan differs by
+so the recorded motion lags 3-5 mm behind the plan and its small features are smoothed) and
+draws the target sinusoid on the paper, "defective and irregular" as in fig. 13(b). Each
+demonstration's plan (:func:`plan_drawing`, defaults of :class:`DemonstratorConfig`) differs by
 
-* **timing**: its own drawing time (6 s +- 10 %) and a non-uniform speed along the curve
-  (the minimum-jerk progress of a warped time ``w(s) = s + sum_k c_k sin(k pi s) / (k pi)``,
-  k = 1, 2, 3, |c_k| <= 0.15, so the speed varies by up to +-45 % at the same phase);
-* **amplitude**: the sinusoid's amplitude scaled by ``1 + 0.12 o_i``, where the offsets
-  ``o_i`` are a shuffled even spread over [-1, 1] plus U(-0.25, 0.25) jitter (stratified,
-  so the set spans about +-15 % around the target without a systematic bias);
-* **wobble**: an in-plane tremor of three sinusoids per axis (0.8-3 Hz, random phases),
-  2 mm RMS per axis, faded in and out with ``sin^2(pi s)``; the pressure varies too
-  (the tip is pressed 1 +- 0.3 mm into the paper);
-* **end point**: the curve's end moved by up to +-1.5 mm in x and y (blended in along
-  the curve, so every demo starts exactly at the curve's start).
+* **timing**: its own drawing time (6 s +- 10 %) and a non-uniform speed along the curve:
+  the minimum-jerk progress of a warped time ``w(s) = s + sum_k c_k sin(k pi s) / (k pi)``,
+  k = 1, 2, 3, |c_k| <= 0.06 (the speed at a given phase differs by up to +-18 %);
+* **amplitude**: the sinusoid's amplitude is off by 10-15 % (random magnitude, signs
+  alternating in a shuffled order), the set's errors then centred so that the person has no
+  systematic bias (:func:`amplitude_errors`);
+* **wobble**: slow in-plane deviations, three sinusoids per axis (0.3-1 Hz, random phases),
+  1 mm RMS per axis (peaks of 2-3 mm), and a physiological **tremor** (8-12 Hz, 0.2 mm RMS
+  per axis in the plan, filtered by the compliant hand), both faded in and out with
+  ``sin^2(pi s)``; the pressure varies too (the tip 1 +- 0.3 mm into the paper);
+* **end point**: the curve's end moved by up to +-1 mm in x and y (blended in along the
+  curve, so every demonstration starts exactly at the curve's start).
 
-Each demonstration starts at rest at the start of the curve (0.2 s) and ends at rest at its
-end (0.3 s). Joint angles are recorded at 100 Hz with 2e-4 rad encoder noise; the tool-point
-positions are the forward kinematics of the *recorded* (noisy) joint angles, as a real
-robot would report them (so they carry the sensors' measurement error, as in fig. 15(a)).
-The ink each demonstration leaves on the paper is recorded too (:class:`DrawingDemo`).
+Each demonstration starts at rest at the start of the curve (zero velocity and acceleration)
+and ends at rest at its end after a 0.3 s hold. Joint angles are recorded at 100 Hz with
+2e-4 rad encoder noise. The task-space demonstrations are the tool point as ``guide``
+records it (true kinematics); ``tool_source="encoders"`` gives the forward kinematics of the
+noisy recorded joints instead (see :func:`draw_demonstrations` for why that is not the
+default). The ink each demonstration leaves on the paper is recorded too (:class:`DrawingDemo`).
+
+Why these magnitudes: the GMM-DMP forcing targets (eq. 5) are second derivatives divided by
+the phase, so fast irregularities (a 0.8-3 Hz wobble of 2 mm, or 0.2 mm of white noise from the
+encoders) dominate them and the reproduction comes out worse than the demonstrations. With
+the defaults, the mean ink error of five demonstrations is about 2 mm, and a GMM-DMP
+(``GMMDMP(max_components=10)``) reproduction is closer to the target in 22 of 24 seeds
+(median ratio 0.4); its jerk is 4 orders of magnitude lower (the tremor dominates the demos').
 
 :func:`lasa_draw_demonstrations` places the LASA "Sine" handwriting demonstrations on the
 paper as task-space (tool-point) demonstrations. :func:`task_to_joint_reference` turns a
@@ -35,6 +45,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 from dmp_pipeline import DemoSet
@@ -45,7 +56,6 @@ from .robot import GRIPPER_DOWN, JOINT_NAMES, IKSolver, solve_path
 from .tasks.draw import (
     DRAW_TOOL_Z,
     PAPER_CENTRE,
-    PEN_LENGTH,
     PRESS_DEPTH,
     TARGET_AMPLITUDE,
     TARGET_Y_END,
@@ -56,8 +66,9 @@ from .tasks.draw import (
     task_to_joint_reference,
 )
 
-__all__ = ["TASK_NAMES", "DemonstratorConfig", "DrawingDemo", "DrawingPlan", "draw_demonstrations",
-           "lasa_draw_demonstrations", "plan_drawing", "record_drawings", "task_to_joint_reference"]
+__all__ = ["TASK_NAMES", "DemonstratorConfig", "DrawingDemo", "DrawingPlan", "amplitude_errors",
+           "draw_demonstrations", "lasa_draw_demonstrations", "plan_drawing", "record_drawings",
+           "task_to_joint_reference"]
 
 #: DOF names of the task-space demonstrations (tool point, m, base frame).
 TASK_NAMES = ("x", "y", "z")
@@ -75,12 +86,15 @@ class DemonstratorConfig:
         Relative spread of the drawing time (uniform, +-).
     timing_warp : float
         Bound of the time-warp coefficients c_k (< 1/3 keeps the progress monotonic).
-    amplitude_spread : float
-        Amplitude factor ``1 + amplitude_spread * o_i`` (o_i in about [-1.25, 1.25]).
+    amplitude_error : (float, float)
+        Range of the magnitude of each demonstration's relative amplitude error.
     wobble : float
         RMS of the in-plane wobble per axis (m).
     wobble_band : (float, float)
         Frequency range of the wobble's components (Hz).
+    tremor, tremor_band : float, (float, float)
+        RMS (m) per in-plane axis and frequency range (Hz) of a physiological tremor in the
+        hand's plan (three sinusoids per axis; the compliant hand filters it).
     press_depth, press_wobble : float
         Mean depth of the tip below the paper surface and its variation (m).
     end_jitter : float
@@ -93,26 +107,34 @@ class DemonstratorConfig:
 
     duration: float = 6.0
     duration_spread: float = 0.1
-    timing_warp: float = 0.15
-    amplitude_spread: float = 0.12
-    wobble: float = 0.002
-    wobble_band: tuple[float, float] = (0.8, 3.0)
+    timing_warp: float = 0.06
+    amplitude_error: tuple[float, float] = (0.10, 0.15)
+    wobble: float = 0.001
+    wobble_band: tuple[float, float] = (0.3, 1.0)
+    tremor: float = 0.0002
+    tremor_band: tuple[float, float] = (8.0, 12.0)
     press_depth: float = PRESS_DEPTH
     press_wobble: float = 0.0003
-    end_jitter: float = 0.0015
-    hold_start: float = 0.2
+    end_jitter: float = 0.001
+    hold_start: float = 0.0
     hold_end: float = 0.3
     encoder_noise: float = 2e-4
 
     def __post_init__(self) -> None:
-        for name in ("duration", "hold_start", "hold_end"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"DemonstratorConfig.{name} must be > 0 s, got {getattr(self, name)!r}")
+        if not self.duration > 0:
+            raise ValueError(f"DemonstratorConfig.duration must be > 0 s, got {self.duration!r}")
+        for name in ("hold_start", "hold_end"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"DemonstratorConfig.{name} must be >= 0 s, got {getattr(self, name)!r}")
         if not 0 <= self.timing_warp < 1 / 3:
             raise ValueError(f"DemonstratorConfig.timing_warp must be in [0, 1/3), got {self.timing_warp!r}")
         if not 0 <= self.duration_spread < 1:
             raise ValueError(f"DemonstratorConfig.duration_spread must be in [0, 1), got {self.duration_spread!r}")
-        for name in ("amplitude_spread", "wobble", "press_wobble", "end_jitter", "encoder_noise"):
+        low, high = self.amplitude_error
+        if not 0 <= low <= high < 1:
+            raise ValueError(f"DemonstratorConfig.amplitude_error must be (low, high) with 0 <= low <= high < 1, "
+                             f"got {self.amplitude_error!r}")
+        for name in ("wobble", "tremor", "press_wobble", "end_jitter", "encoder_noise"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"DemonstratorConfig.{name} must be >= 0, got {getattr(self, name)!r}")
 
@@ -158,9 +180,10 @@ class DrawingDemo:
     ----------
     recording : Recording
         As recorded at 100 Hz: ``t`` (T,) s, ``q`` (T, 7) rad with encoder noise,
-        ``tool`` (T, 3) m, the true tool-point positions.
-    tool : ndarray (T, 3)
-        Tool-point positions from the forward kinematics of the recorded (noisy) joints (m).
+        ``tool`` (T, 3) m, the tool-point positions (true kinematics).
+    tool_encoders : ndarray (T, 3)
+        Tool-point positions from the forward kinematics of the recorded (noisy) joints (m),
+        what the robot's endpoint state would report.
     ink : ndarray (n, 2)
         The ink the demonstration left on the paper (m).
     plan : DrawingPlan
@@ -168,28 +191,34 @@ class DrawingDemo:
     """
 
     recording: Recording
-    tool: np.ndarray
+    tool_encoders: np.ndarray
     ink: np.ndarray
     plan: DrawingPlan
 
 
-def _stratified_offsets(rng: np.random.Generator, n: int) -> np.ndarray:
-    spread = np.linspace(-1.0, 1.0, n) if n > 1 else np.zeros(1)
-    return rng.permutation(spread) + rng.uniform(-0.25, 0.25, n)
+def amplitude_errors(rng: np.random.Generator, n: int,
+                     config: DemonstratorConfig | None = None) -> np.ndarray:
+    """Relative amplitude errors (n,) of a set of demonstrations: magnitudes U(low, high) with
+    signs alternating in a shuffled order, then centred (for n > 1) so that the set has no
+    systematic bias (the person aims at the printed curve)."""
+    low, high = (config or DemonstratorConfig()).amplitude_error
+    signs = rng.permutation(np.where(np.arange(n) % 2 == 0, 1.0, -1.0))
+    errors = signs * rng.uniform(low, high, n)
+    return errors - errors.mean() if n > 1 else errors
 
 
 def plan_drawing(rng: np.random.Generator, config: DemonstratorConfig | None = None, *,
-                 amplitude_offset: float | None = None, dt: float = 0.001) -> DrawingPlan:
+                 amplitude_error: float | None = None, dt: float = 0.001) -> DrawingPlan:
     """Draw one demonstration's plan from ``rng`` (see the module docstring for the model).
 
-    ``amplitude_offset`` is o_i (the amplitude factor is ``1 + amplitude_spread * o_i``);
-    drawn from U(-1.25, 1.25) if omitted.
+    ``amplitude_error`` is the relative amplitude error e (amplitude = 30 mm * (1 + e)); by
+    default a random sign times U(low, high) of ``config.amplitude_error``.
     """
     cfg = config or DemonstratorConfig()
-    if amplitude_offset is None:
-        amplitude_offset = rng.uniform(-1.25, 1.25)
+    if amplitude_error is None:
+        amplitude_error = rng.choice([-1.0, 1.0]) * rng.uniform(*cfg.amplitude_error)
     drawing_time = cfg.duration * (1.0 + rng.uniform(-cfg.duration_spread, cfg.duration_spread))
-    amplitude = TARGET_AMPLITUDE * (1.0 + cfg.amplitude_spread * amplitude_offset)
+    amplitude = TARGET_AMPLITUDE * (1.0 + amplitude_error)
     warp = rng.uniform(-cfg.timing_warp, cfg.timing_warp, 3)
     end_shift = rng.uniform(-cfg.end_jitter, cfg.end_jitter, 2)
     freqs = rng.uniform(*cfg.wobble_band, (3, 3))      # (axis x, y, z) x component
@@ -199,6 +228,9 @@ def plan_drawing(rng: np.random.Generator, config: DemonstratorConfig | None = N
     scale = np.array([cfg.wobble, cfg.wobble, cfg.press_wobble])[:, None] * np.sqrt(2.0) \
         / np.linalg.norm(weights, axis=1, keepdims=True)
     amplitudes = weights * scale
+    tremor_freqs = rng.uniform(*cfg.tremor_band, (2, 3))
+    tremor_phases = rng.uniform(0.0, 2.0 * np.pi, (2, 3))
+    tremor_amplitudes = cfg.tremor * np.sqrt(2.0 / 3.0)
 
     total = cfg.hold_start + drawing_time + cfg.hold_end
     t = np.linspace(0.0, total, int(round(total / dt)) + 1)
@@ -211,6 +243,9 @@ def plan_drawing(rng: np.random.Generator, config: DemonstratorConfig | None = N
     window = np.sin(np.pi * s) ** 2
     wobble = window[:, None] * np.einsum(
         "ak,tak->ta", amplitudes, np.sin(2.0 * np.pi * freqs[None] * t[:, None, None] + phases[None]))
+    tremor = window[:, None] * tremor_amplitudes * np.sin(
+        2.0 * np.pi * tremor_freqs[None] * t[:, None, None] + tremor_phases[None]).sum(axis=2)
+    wobble[:, :2] += tremor
     positions = np.column_stack([x + end_shift[0] * progress + wobble[:, 0],
                                  y + end_shift[1] * progress + wobble[:, 1],
                                  DRAW_TOOL_Z - cfg.press_depth + wobble[:, 2]])
@@ -235,40 +270,53 @@ def record_drawings(n: int = 5, seed: int | np.random.Generator = 0, *,
     env = env if env is not None else BaxterDrawEnv()
     physics, task = env.unwrapped.physics, env.unwrapped.task
     fk = IKSolver(physics.model)
-    offsets = _stratified_offsets(rng, int(n))
+    errors = amplitude_errors(rng, int(n), cfg)
     demos = []
-    for offset in offsets:
-        plan = plan_drawing(rng, cfg, amplitude_offset=float(offset))
-        physics.data.qpos[:] = physics.model.qpos0
-        physics.data.qvel[:] = 0.0
+    for error in errors:
+        plan = plan_drawing(rng, cfg, amplitude_error=float(error))
+        mujoco.mj_resetData(physics.model, physics.data)
         physics.set_payload_mass(task.default_payload_mass)
         q0 = solve_path(physics.model, plan.positions[:1], GRIPPER_DOWN).qpos[0]
         physics.set_state(q0)
         task.initialize_episode(physics, rng, {})
         recording = guide(physics, plan.duration, tool_plan=plan, encoder_noise=cfg.encoder_noise,
                           rng=rng, on_step=task.after_step)
-        tool, _ = fk.forward_kinematics(recording.q)
-        demos.append(DrawingDemo(recording, tool, task.ink, plan))
+        tool_encoders, _ = fk.forward_kinematics(recording.q)
+        demos.append(DrawingDemo(recording, tool_encoders, task.ink, plan))
     task.initialize_episode(physics, rng, {})
     return demos
 
 
 def draw_demonstrations(n: int = 5, seed: int | np.random.Generator = 0, *,
-                        config: DemonstratorConfig | None = None,
-                        env: BaxterDrawEnv | None = None) -> tuple[DemoSet, DemoSet]:
+                        config: DemonstratorConfig | None = None, env: BaxterDrawEnv | None = None,
+                        tool_source: str = "kinematics") -> tuple[DemoSet, DemoSet]:
     """``n`` simulated drawing demonstrations as ``(joint_demos, task_demos)``.
 
-    Both at 100 Hz with the same times (s, from 0): ``joint_demos`` has 7 DOF (rad, names
-    ``left_s0`` .. ``left_w2``, with encoder noise), ``task_demos`` 3 DOF (tool point x, y, z
-    in m, base frame, names ``x, y, z``: the forward kinematics of the recorded joints; the
-    pen tip is :data:`~envs.tasks.draw.PEN_LENGTH` below). Seeded: the same ``seed`` gives
-    the same demonstrations. See :func:`record_drawings` for the ink and the true paths.
+    Both at 100 Hz with the same times (s, from 0). ``joint_demos``: 7 DOF, rad, names
+    ``left_s0`` .. ``left_w2``, with encoder noise. ``task_demos``: 3 DOF, the tool point's
+    x, y, z in m, base frame, names ``x, y, z`` (the pen tip is
+    :data:`~envs.tasks.draw.PEN_LENGTH` below it). ``tool_source`` picks where the tool
+    positions come from:
+
+    * ``"kinematics"`` (default): the tool point as :func:`envs.kinesthetic.guide` records it
+      (the true kinematics, like an external tracker);
+    * ``"encoders"``: the forward kinematics of the recorded (noisy) joint angles, as the
+      robot's endpoint state would report it. The 2e-4 rad encoder noise becomes about
+      0.2 mm of white noise per axis, whose Savitzky-Golay second derivatives dominate the
+      DMP forcing targets: GMM-DMP reproductions of these demos are worse than the demos
+      themselves in most seeds (measured: mean 3.0 mm against 1.6 mm), unless the demos'
+      ``savgol_window`` is widened to about 0.5 s.
+
+    Seeded: the same ``seed`` gives the same demonstrations. See :func:`record_drawings`
+    for the ink, the plans and both tool paths.
     """
+    if tool_source not in ("kinematics", "encoders"):
+        raise ValueError(f"tool_source must be 'kinematics' or 'encoders', got {tool_source!r}")
     demos = record_drawings(n, seed, config=config, env=env)
     times = [d.recording.t for d in demos]
     joints = DemoSet.from_arrays([d.recording.q for d in demos], times=times, names=JOINT_NAMES)
-    tools = DemoSet.from_arrays([d.tool for d in demos], times=times, names=TASK_NAMES)
-    return joints, tools
+    tools = [d.recording.tool if tool_source == "kinematics" else d.tool_encoders for d in demos]
+    return joints, DemoSet.from_arrays(tools, times=times, names=TASK_NAMES)
 
 
 def lasa_draw_demonstrations(shape: str = "Sine", *, demos: list[int] | None = None,
@@ -308,5 +356,4 @@ def lasa_draw_demonstrations(shape: str = "Sine", *, demos: list[int] | None = N
             raise ValueError(f"LASA shape {shape!r} placed with length {length} m does not fit on the "
                              "paper; pass a smaller length or another centre")
         positions.append(xyz)
-    del PEN_LENGTH  # noqa: F821 - the tip is below the tool point; x, y are the same
     return DemoSet.from_arrays(positions, times=raw.times, names=TASK_NAMES)

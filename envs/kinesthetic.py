@@ -56,6 +56,11 @@ class HandGains:
     torque_d: float = 3.0
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two 3-vectors (np.cross costs ~10x more at this size)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def guide(physics: BaxterPhysics, duration: float, *, joint_plan: Callable[[float], np.ndarray] | None = None,
           tool_plan: Callable[[float], tuple[np.ndarray, np.ndarray]] | None = None,
           gains: HandGains | None = None, record_rate: float = 100.0, encoder_noise: float = 2e-4,
@@ -103,14 +108,14 @@ def guide(physics: BaxterPhysics, duration: float, *, joint_plan: Callable[[floa
             velocity = jacp @ data.qvel
             omega = jacr @ data.qvel
             current = data.site_xmat[site].reshape(3, 3)
-            error = 0.5 * (np.cross(current[:, 0], rotation[:, 0]) + np.cross(current[:, 1], rotation[:, 1])
-                           + np.cross(current[:, 2], rotation[:, 2]))
+            error = 0.5 * (_cross(current[:, 0], rotation[:, 0]) + _cross(current[:, 1], rotation[:, 1])
+                           + _cross(current[:, 2], rotation[:, 2]))
             force = gains.force_k * (target - data.site_xpos[site]) - gains.force_d * velocity
             torque = gains.torque_k * error - gains.torque_d * omega
             # a wrench at the tool point, expressed at the hand body's CoM for xfrc_applied
             lever = data.site_xpos[site] - data.xipos[body]
             data.xfrc_applied[body, :3] = force
-            data.xfrc_applied[body, 3:] = torque + np.cross(lever, force)
+            data.xfrc_applied[body, 3:] = torque + _cross(lever, force)
         mujoco.mj_step(model, data)
         if on_step is not None:
             on_step(physics, t + dt)

@@ -28,7 +28,7 @@ def env(request):
 
 
 def test_all_three_paper_tasks_are_registered():
-    assert {"BaxterTrack-v0", "BaxterPour-v0"} <= set(ENV_IDS)
+    assert {"BaxterTrack-v0", "BaxterPour-v0", "BaxterDraw-v0"} <= set(ENV_IDS)
     for env_id in ENV_IDS:
         assert env_id in gym.registry
 

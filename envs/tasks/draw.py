@@ -8,7 +8,7 @@ Geometry (m, base frame; the table top is at :data:`~envs.tasks.base.TABLE_TOP_Z
 * **Target curve** (printed on the paper in light grey): one period of the sinusoid
   ``x = 0.65 + 0.03 sin(2 pi (y - 0.10) / 0.20)`` for y from 0.10 to 0.30 (amplitude
   :data:`TARGET_AMPLITUDE` 30 mm, wavelength :data:`TARGET_WAVELENGTH` 0.20 m, arc length
-  0.275 m), drawn in the +y direction.
+  :data:`TARGET_LENGTH` = 0.239 m), drawn in the +y direction.
 * **Pen**: a capsule of radius 5 mm and 10 g held rigidly in the gripper: the body ``pen``
   (``gravcomp = 0``, a held object) sits at the tool point and the pen points down the tool z
   axis, so with the gripper pointing down (:data:`~envs.robot.GRIPPER_DOWN`) it is vertical.
@@ -124,6 +124,8 @@ DRAW_DURATION = 6.0
 HOLD_START = 0.2
 HOLD_END = 0.3
 IK_STRIDE = 10
+#: Rest (s) prepended to a path before IK and cut off again, so the reference starts at rest.
+LEAD_IN = 0.5
 
 _POLYLINE_SAMPLES = 8001     # target polyline for curve_error (0.03 mm segments)
 N_TARGET_SAMPLES = 1000      # arc-length samples for coverage and target_error
@@ -293,24 +295,39 @@ def ideal_tool_path(duration: float = DRAW_DURATION, hold_start: float = HOLD_ST
 
 def task_to_joint_reference(model: mujoco.MjModel, trajectory_xyz: Trajectory | tuple[np.ndarray, np.ndarray],
                             *, orientation: np.ndarray | None = GRIPPER_DOWN, stride: int = IK_STRIDE,
-                            dt: float = 0.001) -> Trajectory:
-    """Joint reference (7 DOF, rad, sampled every ``dt`` s) for a task-space tool path.
+                            dt: float = 0.001, lead_in: float = LEAD_IN) -> Trajectory:
+    """Joint reference (7 DOF, rad, sampled every ``dt`` s, from t = 0) for a task-space tool path.
 
     ``trajectory_xyz`` is a :class:`Trajectory` of tool-point positions (3 DOF, x, y, z in m,
     base frame; e.g. a GMM-DMP rollout of :func:`envs.demos_draw.draw_demonstrations`' task
     demos) or a tuple ``(t (T,) s, positions (T, 3) m)``. IK with the gripper pointing down
     every ``stride`` samples (the rest by joint-space spline and checked), then a cubic spline
-    (:func:`envs.tasks.track.joint_reference_from_path`). Raises
+    (:func:`envs.tasks.track.joint_reference_from_path`).
+
+    A path that starts moving at t = 0 (a DMP rollout) gives a joint reference that does not
+    start at rest: the cubic spline's not-a-knot end condition and the IK's null-space posture
+    steps (taken only while the solver iterates) leave up to 0.02-0.05 rad/s and several rad/s^2
+    at t = 0, which the tracker turns into a start-up jerk. The path is therefore solved with
+    ``lead_in`` s at rest at its first point prepended, and that lead-in is cut off again
+    (measured on a 3 s drawing: 0.020 -> 0.0014 rad/s at t = 0). Raises
     :class:`envs.robot.UnreachableTargetError` for a target out of reach.
     """
     if isinstance(trajectory_xyz, Trajectory):
         t, positions = trajectory_xyz.t, trajectory_xyz.q
     else:
         t, positions = (np.asarray(a, dtype=float) for a in trajectory_xyz)
-    if positions.ndim != 2 or positions.shape[1] != 3 or t.shape != (positions.shape[0],):
-        raise ValueError(f"the task-space path must be t (T,) and x, y, z positions (T, 3); "
+    if positions.ndim != 2 or positions.shape[1] != 3 or t.shape != (positions.shape[0],) or t.size < 2:
+        raise ValueError(f"the task-space path must be t (T,) and x, y, z positions (T, 3) with T >= 2; "
                          f"got {t.shape} and {positions.shape}")
-    return joint_reference_from_path(model, t, positions, orientation, dt=dt, stride=stride)
+    if not (np.isfinite(lead_in) and lead_in >= 0):
+        raise ValueError(f"lead_in must be a number of s >= 0, got {lead_in!r}")
+    step = float(np.median(np.diff(t)))
+    n_lead = int(np.ceil(lead_in / step))
+    t_full = np.concatenate([t[0] - step * np.arange(n_lead, 0, -1), t])
+    path = np.concatenate([np.repeat(positions[:1], n_lead, axis=0), positions])
+    full = joint_reference_from_path(model, t_full, path, orientation, dt=dt, stride=stride)
+    first = int(np.argmin(np.abs(full.t - n_lead * step)))
+    return Trajectory(full.t[first:] - full.t[first], full.q[first:], full.qd[first:], full.qdd[first:])
 
 
 _MODELS: dict[bytes, mujoco.MjModel] = {}
@@ -364,8 +381,8 @@ def add_pen(spec: mujoco.MjSpec) -> None:
 
 def add_paper_camera(spec: mujoco.MjSpec) -> None:
     """Camera ``"paper"``: in front of the table, looking down at the sheet (robot at the top)."""
-    spec.worldbody.add_camera(name="paper", pos=[1.0, 0.2, 0.42],
-                              xyaxes=[0.0, 1.0, 0.0, -0.878, 0.0, 0.48])
+    spec.worldbody.add_camera(name="paper", pos=[1.0, 0.2, 0.6],
+                              xyaxes=[0.0, 1.0, 0.0, -0.919, 0.0, 0.392])
 
 
 # ----------------------------------------------------------------------------- the task
@@ -470,7 +487,7 @@ class DrawTask(Task):
 
     def reward(self, physics: BaxterPhysics) -> tuple[float, dict[str, float]]:
         terms = {"coverage": self.coverage_weight * self._new_covered / N_TARGET_SAMPLES,
-                 "stray": -self.stray_weight * self._new_stray * INK_SPACING}
+                 "stray": -self.stray_weight * INK_SPACING if self._new_stray else 0.0}
         return float(sum(terms.values())), terms
 
     def info(self, physics: BaxterPhysics) -> dict[str, Any]:
