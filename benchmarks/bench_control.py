@@ -1,0 +1,338 @@
+"""Speed and accuracy of the adaptive neural controller against a plain numpy transcription.
+
+Usage::
+
+    python benchmarks/bench_control.py                 # full: 20 s circle, reference over all 20,000 steps
+    python benchmarks/bench_control.py --quick         # smoke run: 3 s circle
+    python benchmarks/bench_control.py --json out.json # also write every number
+    python benchmarks/bench_control.py --threads 0     # keep the inherited BLAS thread pools
+
+What is measured, all in one run:
+
+1. **Closed loop.** ``BaxterTrack-v0`` (0.94 kg payload, seed 0) with
+   ``AdaptiveNeuralController.for_baxter()`` (float32 weights): wall time of
+   ``controller.step + env.step`` per control step, as a multiple of real time, and the
+   environment step alone (replaying the recorded torques) for comparison. The recorded
+   observations are the input of 2 and 3.
+2. **Step speed** on the recorded observations (replayed open loop, so every implementation
+   sees the same inputs): ours with float32 weights (the default) and float64 weights, the
+   plain transcription below (the reference), ours without the NN (the control law alone) and
+   the four weight-block matrix-vector products alone (the memory-bound floor of any
+   implementation that reads every weight once per step). Ours: best of ``--repeats`` passes
+   over all steps (``reset()`` before each); the reference: one pass over
+   ``--reference-duration`` s. Garbage collection off while timing. Ratios = reference time /
+   our time per step (> 1: ours faster).
+3. **Accuracy**: torques of ours against the float64 reference over the whole
+   reference run, as ``max_t |tau - tau_ref| / max_t |tau_ref|`` per joint (the report gives the
+   worst joint), and the same for the NN compensation torque alone (a stricter test: it
+   is smaller than the total).
+
+The reference (:class:`PlainReference`) transcribes the paper's equations with nothing
+shared with the library but the constants: every activation by its distance to every
+centre (eq. 28), the paper's block matrices (``S_M v_d_dot = v_d_dot kron S``, eqs. 39-41),
+and the update law (48) applied to every weight each step, all in float64.
+
+BLAS thread pools are limited to one thread (``--threads 1``, threadpoolctl) so the numbers
+are one core's. The header prints versions, CPU count and the load average, which matters on
+a shared machine: other processes slow every row, not the ratios as much.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import hashlib
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import gymnasium as gym  # noqa: E402
+import mujoco  # noqa: E402
+import scipy  # noqa: E402
+
+import envs  # noqa: E402,F401  (registers the environments)
+from dmp_pipeline.control import AdaptiveNeuralController, NetworkConfig  # noqa: E402
+from envs.robot import ARM_JOINTS  # noqa: E402
+
+
+class PlainReference:
+    """Plain numpy transcription of eqs. (28), (30)-(37), (41) and (48) for Baxter (float64).
+
+    Same choices as the library: 3 nodes per input dimension at the limits and the
+    midpoint, widths = the node spacing, C on two and r on four 7-D sub-grids (the other
+    blocks' coordinates at their range centres), analytic ``v_d_dot``, clamp margin 0.01,
+    torque clipping and the anti-windup hold.
+    """
+
+    def __init__(self, ctrl: AdaptiveNeuralController) -> None:
+        n, nodes, width = ctrl.n, ctrl.network.nodes, ctrl.network.width
+        self.n, self.dt = n, ctrl.dt
+        self.k1, self.k2, self.barrier = ctrl.k1.copy(), ctrl.k2.copy(), ctrl.gains.barrier
+        env = ctrl.envelope
+        self.delta0, self.delta_inf, self.a, self.sigma = env.delta0, env.delta_inf, env.a, env.sigma
+        self.margin = ctrl.clamp_margin
+        self.limit = ctrl.torque_limits.copy()
+        self.gamma = {m: ctrl.network.gamma(m) for m in "MCGr"}
+        self.rho = {m: ctrl.network.rho(m) for m in "MCGr"}
+        joint = np.array([[j.lower, j.upper] for j in ARM_JOINTS])
+        vel = np.array([j.velocity for j in ARM_JOINTS])
+        ranges = [joint, np.column_stack([-vel, vel]), np.column_stack([-vel, vel]),
+                  np.column_stack([-2 * vel, 2 * vel])]                        # theta, theta_dot, v_d, v_d_dot
+        grids, mids, chis = [], [], []
+        for lo_hi in ranges:
+            axes = [np.linspace(lo, hi, nodes) for lo, hi in lo_hi]
+            mesh = np.meshgrid(*axes, indexing="ij")
+            grids.append(np.stack([m.ravel() for m in mesh], axis=1))          # (N, n), first dim slowest
+            mids.append(lo_hi.mean(axis=1))
+            chis.append(width * (lo_hi[:, 1] - lo_hi[:, 0]) / (nodes - 1))
+        N = grids[0].shape[0]
+
+        def cross(blocks):
+            rows = []
+            for b in blocks:
+                parts = [grids[q] if q == b else np.tile(mids[q], (N, 1)) for q in blocks]
+                rows.append(np.hstack(parts))
+            return np.vstack(rows), np.concatenate([chis[q] for q in blocks])
+
+        self.centres = {"G": (grids[0], chis[0]), "C": cross([0, 1]), "r": cross([0, 1, 2, 3])}
+        self.W_M = np.zeros((n * N, n))            # the paper's W_M in R^{nN x n}
+        self.W_C = np.zeros((2 * n * N, n))        # W_C in R^{2nN x n}
+        self.W_G = np.zeros((N, n))
+        self.W_r = np.zeros((4 * N, n))
+        self.lo = self.hi = None
+
+    def step(self, obs: dict) -> tuple[np.ndarray, np.ndarray]:
+        """(torque, NN compensation torque), both (n,) N·m."""
+        q, qd, qr, qdr, qddr = (np.asarray(obs[k], dtype=float) for k in ("qpos", "qvel", "q_ref", "qd_ref",
+                                                                           "qdd_ref"))
+        t = float(obs["time"][0])
+        e = q - qr
+        if self.lo is None:
+            self.lo = np.where(e >= 0, self.sigma, 1.0)
+            self.hi = np.where(e >= 0, 1.0, self.sigma)
+        lo, hi = self.lo, self.hi
+        decay = (self.delta0 - self.delta_inf) * np.exp(-self.a * t)
+        delta, delta_dot, delta_ddot = decay + self.delta_inf, -self.a * decay, self.a ** 2 * decay   # eq. (30)
+        z = e / delta
+        violated = np.any((z <= -lo) | (z >= hi))
+        z_c = np.clip(z, -(1 - self.margin) * lo, (1 - self.margin) * hi)
+        clamped = z_c != z
+        phi = np.log((z_c + lo) / (hi - z_c))                                   # eqs. (32), (34)
+        l_prime = 1 / (z_c + lo) + 1 / (hi - z_c)                               # eq. (37)
+        v_d = -self.k1 * delta * phi + qdr + delta_dot / delta * e              # eq. (33)
+        e_dot = qd - qdr
+        phi_dot = np.where(clamped, 0.0, l_prime * (e_dot - delta_dot / delta * e) / delta)
+        v_d_dot = (-self.k1 * (delta_dot * phi + delta * phi_dot) + qddr
+                   + (delta_ddot * delta - delta_dot ** 2) / delta ** 2 * e + delta_dot / delta * e_dot)
+        e_v = qd - v_d
+
+        def rbf(name, x):                                                       # eq. (28)
+            centres, chi = self.centres[name]
+            return np.exp(-np.sum(((x - centres) / chi) ** 2, axis=1))
+
+        S_G = rbf("G", q)                                                       # S_M(theta) = blockdiag(S_G)
+        S_C = rbf("C", np.concatenate([q, qd]))
+        S_r = rbf("r", np.concatenate([q, qd, v_d, v_d_dot]))
+        SM_vdot = np.kron(v_d_dot, S_G)                                         # S_M v_d_dot, (nN,)
+        SC_vd = np.kron(v_d, S_C)                                               # S_C v_d, (2nN,)
+        nn = self.W_M.T @ SM_vdot + self.W_C.T @ SC_vd + self.W_G.T @ S_G + self.W_r.T @ S_r   # eq. (41)
+        tau = -self.k2 * e_v - self.barrier * l_prime * phi / delta + nn       # eq. (36)
+        clipped = np.clip(tau, -self.limit, self.limit)
+        if not (violated or np.any(clipped != tau)):                            # eq. (48), explicit Euler
+            g, r, dt = self.gamma, self.rho, self.dt
+            self.W_M += dt * (-g["M"] * (np.outer(SM_vdot, e_v) + r["M"] * self.W_M))
+            self.W_C += dt * (-g["C"] * (np.outer(SC_vd, e_v) + r["C"] * self.W_C))
+            self.W_G += dt * (-g["G"] * (np.outer(S_G, e_v) + r["G"] * self.W_G))
+            self.W_r += dt * (-g["r"] * (np.outer(S_r, e_v) + r["r"] * self.W_r))
+        return clipped, nn
+
+
+def record(duration: float, seed: int) -> dict:
+    """Closed loop on BaxterTrack-v0: observations, torques and timings."""
+    env = gym.make("envs:BaxterTrack-v0", duration=duration)
+    obs, _ = env.reset(seed=seed)
+    unwrapped = env.unwrapped
+    ctrl = AdaptiveNeuralController.for_baxter(dt=unwrapped.control_dt,
+                                               torque_limits=np.asarray(env.action_space.high))
+    observations, torques = [], []
+    gc.disable()
+    start = time.perf_counter()
+    while True:
+        observations.append(obs)
+        tau = ctrl.step(obs)
+        torques.append(tau)
+        obs, _, terminated, truncated, _ = unwrapped.step(tau)
+        if terminated or truncated:
+            break
+    loop = time.perf_counter() - start
+    gc.enable()
+    # the environment alone, replaying the same torques
+    env.reset(seed=seed)
+    gc.disable()
+    start = time.perf_counter()
+    for tau in torques:
+        unwrapped.step(tau)
+    env_only = time.perf_counter() - start
+    gc.enable()
+    env.close()
+    errors = np.array([o["qpos"] - o["q_ref"] for o in observations])
+    after = np.arange(len(observations)) * unwrapped.control_dt >= 4.0
+    return {"observations": observations, "n_steps": len(observations), "dt": unwrapped.control_dt,
+            "loop_s": loop, "env_s": env_only,
+            "max_error_after_4s": float(np.abs(errors[after]).max()) if after.any() else float("nan")}
+
+
+def time_ours(observations: list, repeats: int, **kwargs) -> tuple[float, float, np.ndarray, np.ndarray]:
+    """(best s/step, median s/step, torques, compensation) of ours over all observations."""
+    ctrl = AdaptiveNeuralController.for_baxter(dt=0.001, **kwargs)
+    times, torques, comps = [], None, None
+    for repeat in range(repeats):
+        ctrl.reset()
+        out = np.empty((len(observations), 7))
+        gc.disable()
+        start = time.perf_counter()
+        for k, obs in enumerate(observations):
+            out[k] = ctrl.step(obs)
+        times.append((time.perf_counter() - start) / len(observations))
+        gc.enable()
+        if repeat == 0:
+            torques = out
+            ctrl.reset()
+            comps = np.empty_like(out)
+            for k, obs in enumerate(observations):
+                ctrl.step(obs)
+                comps[k] = ctrl.last_.compensation.sum(axis=0)
+    return min(times), float(np.median(times)), torques, comps
+
+
+def time_reference(observations: list) -> tuple[float, np.ndarray, np.ndarray]:
+    ref = PlainReference(AdaptiveNeuralController.for_baxter(dt=0.001))
+    torques = np.empty((len(observations), 7))
+    comps = np.empty_like(torques)
+    gc.disable()
+    start = time.perf_counter()
+    for k, obs in enumerate(observations):
+        torques[k], comps[k] = ref.step(obs)
+    elapsed = (time.perf_counter() - start) / len(observations)
+    gc.enable()
+    return elapsed, torques, comps
+
+
+def time_gemv_floor(repeats: int, dtype: str) -> float:
+    """The four activation-times-weights products alone (every weight read once), s per step."""
+    ctrl = AdaptiveNeuralController.for_baxter(dt=0.001, network=NetworkConfig(weight_dtype=dtype))
+    nets = ctrl.networks
+    rng = np.random.default_rng(0)
+    V = [rng.standard_normal(v.shape).astype(v.dtype) for v in nets._V]
+    P = rng.random((4, V[0].shape[0])).astype(V[0].dtype)
+    y = np.zeros(sum(v.shape[1] for v in V), dtype=V[0].dtype)
+    slices = nets._y_slices
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(2000):
+            for b in range(4):
+                np.matmul(P[b], V[b], out=y[slices[b]])
+        best = min(best, (time.perf_counter() - start) / 2000)
+    return best
+
+
+def relative_error(ours: np.ndarray, ref: np.ndarray) -> float:
+    """max over joints of max_t |ours - ref| / max_t |ref|."""
+    scale = np.abs(ref).max(axis=0)
+    scale[scale == 0] = 1.0
+    return float((np.abs(ours - ref).max(axis=0) / scale).max())
+
+
+def source_hash() -> str:
+    root = Path(__file__).resolve().parents[1] / "dmp_pipeline" / "control"
+    digest = hashlib.sha256()
+    for path in sorted(root.glob("*.py")):
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--duration", type=float, default=20.0, help="closed-loop run length, s")
+    parser.add_argument("--reference-duration", type=float, default=None,
+                        help="steps of the plain reference, s (default: the whole run)")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--threads", type=int, default=1, help="BLAS threads (0: leave the pools alone)")
+    parser.add_argument("--quick", action="store_true", help="3 s run, 2 repeats (smoke test)")
+    parser.add_argument("--json", type=str, default=None)
+    args = parser.parse_args()
+    if args.quick:
+        args.duration, args.repeats = 3.0, 2
+    limiter = None
+    if args.threads > 0:
+        from threadpoolctl import threadpool_limits
+        limiter = threadpool_limits(args.threads)
+    load_start = os.getloadavg()
+    print(f"bench_control: python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
+          f"mujoco {mujoco.__version__}; {os.cpu_count()} CPUs; BLAS threads "
+          f"{args.threads if args.threads > 0 else 'inherited'}; load average {load_start[0]:.2f}; "
+          f"sources {source_hash()}")
+
+    rec = record(args.duration, args.seed)
+    observations = rec["observations"]
+    n_steps, dt = rec["n_steps"], rec["dt"]
+    ref_steps = n_steps if args.reference_duration is None else min(n_steps, int(args.reference_duration / dt))
+    print(f"closed loop: {n_steps} steps ({n_steps * dt:.1f} s simulated), max |e| after 4 s "
+          f"{rec['max_error_after_4s']:.2e} rad")
+
+    t32, t32_med, tau32, comp32 = time_ours(observations, args.repeats)
+    float64 = NetworkConfig(weight_dtype="float64")
+    t64, t64_med, tau64, comp64 = time_ours(observations, args.repeats, network=float64)
+    t_law, t_law_med, _, _ = time_ours(observations, args.repeats, learning=False)
+    floor32, floor64 = time_gemv_floor(args.repeats, "float32"), time_gemv_floor(args.repeats, "float64")
+    t_ref, tau_ref, comp_ref = time_reference(observations[:ref_steps])
+    load_end = os.getloadavg()
+
+    rows = [
+        ("ours, float32 weights (default)", t32, t32_med),
+        ("ours, float64 weights", t64, t64_med),
+        ("plain numpy transcription (float64, reference)", t_ref, t_ref),
+        ("ours without NN (control law only)", t_law, t_law_med),
+        ("floor: 4 weight-block mat-vec products, float32", floor32, floor32),
+        ("floor: 4 weight-block mat-vec products, float64", floor64, floor64),
+    ]
+    print(f"\n{'step (torque + weight update, 398,034 weights)':<50} {'us/step':>16} {'steps/s':>9} {'vs ref':>8}")
+    for name, best, median in rows:
+        print(f"{name:<50} {best * 1e6:7.1f} ({median * 1e6:6.1f}) {1 / best:9.0f} {t_ref / best:7.1f}x")
+    accuracy = {
+        "float32_torque": relative_error(tau32[:ref_steps], tau_ref),
+        "float64_torque": relative_error(tau64[:ref_steps], tau_ref),
+        "float32_compensation": relative_error(comp32[:ref_steps], comp_ref),
+        "float64_compensation": relative_error(comp64[:ref_steps], comp_ref),
+    }
+    print(f"\naccuracy over {ref_steps} steps ({ref_steps * dt:.1f} s), max_t |tau - tau_ref| / max_t |tau_ref|, "
+          "worst joint:")
+    for key, value in accuracy.items():
+        print(f"  {key:<24} {value:.2e}   (target <= 1e-4)")
+    per_step_loop = rec["loop_s"] / n_steps
+    per_step_env = rec["env_s"] / n_steps
+    print(f"\nclosed loop (controller + env.step): {per_step_loop * 1e6:.1f} us/step = "
+          f"{dt / per_step_loop:.2f}x real time; env.step alone {per_step_env * 1e6:.1f} us "
+          f"({dt / per_step_env:.1f}x real time)")
+    print(f"load average at start {load_start[0]:.2f}, at end {load_end[0]:.2f} ({os.cpu_count()} CPUs)")
+    if args.json:
+        result = {"rows": {name: {"best_s": best, "median_s": median} for name, best, median in rows},
+                  "accuracy": accuracy, "n_steps": n_steps, "reference_steps": ref_steps,
+                  "closed_loop_s_per_step": per_step_loop, "env_s_per_step": per_step_env,
+                  "real_time_factor": dt / per_step_loop, "load_average": [load_start[0], load_end[0]],
+                  "sources": source_hash()}
+        Path(args.json).write_text(json.dumps(result, indent=2))
+    if limiter is not None:
+        limiter.unregister()
+
+
+if __name__ == "__main__":
+    main()

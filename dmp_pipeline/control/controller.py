@@ -1,0 +1,567 @@
+"""The paper's adaptive neural joint controller (section IV-C, eqs. 30-37, 48) and two baselines.
+
+Control law (one call of :meth:`AdaptiveNeuralController.step`, n joints, every vector (n,)):
+
+1. Joint position controller (eqs. 30-35). ``e = theta - theta_d`` (rad), envelope
+   ``delta(t)`` (eq. 30, ``t`` = time since the first step after :meth:`reset`),
+   ``z = e / delta`` kept inside ``(-lo, hi)`` (branch of eqs. 31-32 chosen by the sign of
+   ``e(0)``; see :mod:`.transform`), ``phi = L(z)`` (eq. 34) and the desired velocity
+
+       v_d = -k1 delta phi + theta_d_dot + (delta_dot / delta) e                     (33)
+
+2. Joint velocity controller (eqs. 36-37). ``e_v = theta_dot - v_d`` and
+
+       tau = -k2 e_v - k_b Q_dot(phi) phi / delta + M-hat v_d_dot + C-hat v_d + G-hat + r-hat   (36)
+
+   with ``Q_dot = diag(L_i'(z_i))`` (eq. 37) and the RBF estimates of eq. (41)
+   (:mod:`.rbf`). ``k_b = 1`` N·m·rad is the paper's (implicit) weight of the barrier term.
+3. Weight update (eq. 48), one explicit Euler step of ``dt`` after the torque is computed.
+
+``v_d_dot`` is the analytic derivative of eq. (33) (needs only the measured velocity and the
+reference acceleration ``theta_d_ddot``; :func:`.transform.desired_velocity_derivative`).
+The torque is clipped to the effort limits; the clipped share is counted.
+
+Gains (not given by the paper; defaults of :class:`ControllerGains` (``for_baxter``) and
+:class:`.rbf.NetworkConfig`, chosen a priori from the closed-loop analysis below and then
+checked, unchanged, on payloads 0-2 kg and five seeds; never tuned to one payload):
+
+* Near ``e = 0`` (``sigma = 1``: ``L'(0) = 2``) the law is a PD loop with stiffness
+  ``2 k1 k2 + 4 k_b / delta^2`` (2,500 N·m/rad from the barrier alone at ``delta_inf = 0.04``)
+  and damping ``k2``. ``k1 = 5`` 1/s gives the position loop a 0.1 s time constant
+  (``e_dot = -2 k1 e`` once ``theta_dot = v_d``).
+* ``k2`` sets the velocity loop ``M e_v_dot = -k2 e_v``. Baxter's joint inertias along the
+  circle (MuJoCo, with armature) are 0.9-3.0 kg·m² on s0-e1, ~0.2 on w0 and w1 and 0.011 on
+  w2. ``k2 = 20`` N·m·s/rad on s0-e1 and 2 on w0-w2 give time constants ``I / k2`` of
+  45-150 ms (w2: 5.5 ms) and keep the explicit 1 kHz velocity loop well damped on the
+  lightest joint (``1 - k2 dt / I = 0.82`` on w2; 20 on the wrist still runs but gives 1 - 1.8).
+* ``Gamma_G = Gamma_r = 20``, ``Gamma_M = Gamma_C = 2`` and ``rho = 1e-3`` for all four
+  networks. G-hat and r-hat act like an integral term ``~2 k1 Gamma |S|^2`` on the position
+  error (``|S_G|^2 = 4.6-4.9`` along the circle); with these rates the learned compensation
+  settles within 1-2 s, well inside the first 4 s period (on the circle with 0.94 kg it
+  converges to -4.69 N·m on s1 and -3.11 N·m on e1 against the payload's holding torque of
+  -4.78 and -3.20 N·m). The M and C inputs are multiplied by ``v_d_dot`` and ``v_d`` (~1), so
+  they get a tenth of the rate. ``rho`` (sigma-modification) bounds the weights with a
+  forgetting time ``1 / (Gamma rho)`` of 50 s (G, r) and 500 s (M, C), longer than an episode.
+
+Safety: an initial error outside the envelope (``|e_i(0)| >= delta0``) raises
+:class:`InitialErrorError` (or, with ``widen_envelope=True``, ``delta0`` is raised so that
+``|e_i(0)| / delta0 = 0.8`` and recorded in ``delta0_``); during a run the ratio is clamped
+``clamp_margin`` inside the interval (:func:`.transform.clamp_ratio`), the step is counted as
+an envelope violation, and ``phi`` is held (no NaN or inf can appear). Observations with
+NaN, inf or wrong shapes raise :class:`ControlInputError`.
+
+Anti-windup (``anti_windup=True``, not in the paper): eq. (48) assumes that the computed
+torque is applied and that ``phi`` is bounded. In a step where a torque is clipped or the
+error is outside the envelope, the weights are held (conditional integration; counted in
+``n_held_``). Where the task is feasible this never triggers (no clipping on the circle for
+0-1.7 kg); where it is not (2 kg: s1 needs 52 N·m of its 50 N·m), it keeps the other joints
+on their references instead of letting every weight wind up.
+
+Baselines with the same ``step(obs) -> tau`` interface: ``AdaptiveNeuralController(...,
+learning=False)`` (weights held at zero, "no-nn") and :class:`ComputedTorqueController`
+(nominal payload-free MuJoCo model).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ..errors import InvalidInputError
+from .rbf import (
+    FastDynamicsNetworks,
+    NetworkConfig,
+    PlainDynamicsNetworks,
+    input_blocks,
+)
+from .transform import DEFAULT_CLAMP_MARGIN, Envelope, branch_bounds
+
+#: Observation entries the controllers read (the environments' names).
+OBS_KEYS = ("qpos", "qvel", "q_ref", "qd_ref", "qdd_ref")
+#: Baxter's joints (s0, s1, e0, e1, w0, w1, w2) give no acceleration limits; the v_d_dot block
+#: of the r-hat network spans +-ACCELERATION_PER_VELOCITY x the velocity limits (rad/s^2).
+ACCELERATION_PER_VELOCITY = 2.0
+#: Default k2 of Baxter (N·m·s/rad): shoulder and elbow joints, then the wrist.
+BAXTER_K2 = (20.0, 20.0, 20.0, 20.0, 2.0, 2.0, 2.0)
+
+MESSAGES = {
+    "missing": "observation lacks {key!r} (expected keys: {keys})",
+    "shape": "observation {key!r} must have shape ({n},), got {shape}",
+    "time_shape": "observation 'time' must have shape (1,) (s), got {shape}",
+    "nonfinite": "observation {key!r} contains NaN or inf",
+    "backwards": "observation time went backwards ({t} s after {prev} s): call reset() before a new episode",
+    "dt": ("observation time advanced by {step:.6g} s but the controller integrates its weights "
+           "with dt = {dt:.6g} s: build it with the environment's control step"),
+    "initial": ("initial error outside the envelope: {joints} (|e(0)| must be < delta0 = {delta0} rad); "
+                "start closer to the reference, use a larger Envelope(delta0=...) or widen_envelope=True"),
+}
+
+
+class ControlInputError(InvalidInputError):
+    """A bad observation (missing key, wrong shape, NaN or inf, time going backwards)."""
+
+
+class InitialErrorError(InvalidInputError):
+    """The initial joint error lies outside the envelope ``|e(0)| < delta0`` of eq. (30)."""
+
+
+def _per_joint(name: str, value: float | Sequence[float], n: int, positive: bool = True) -> np.ndarray:
+    array = np.asarray(value, dtype=float)
+    if array.ndim == 0:
+        array = np.full(n, float(array))
+    if array.shape != (n,):
+        raise InvalidInputError(f"{name} must be a scalar or have shape ({n},), got {array.shape}")
+    if not np.all(np.isfinite(array)) or (positive and np.any(array <= 0)) or np.any(array < 0):
+        raise InvalidInputError(f"{name} must be finite and {'> 0' if positive else '>= 0'}, got {array.tolist()}")
+    return array
+
+
+@dataclass(frozen=True)
+class ControllerGains:
+    """Feedback gains of eqs. (33) and (36) (see the module docstring for the choice).
+
+    Parameters
+    ----------
+    k1 : float or sequence of n floats, default 5.0
+        Position-loop gain of eq. (33), 1/s.
+    k2 : float or sequence of n floats, default 10.0
+        Velocity-loop gain of eq. (36), N·m·s/rad. :meth:`for_baxter` gives Baxter's
+        :data:`BAXTER_K2` (20 on s0-e1, 2 on the light wrist joints).
+    barrier : float, default 1.0
+        Weight ``k_b`` of the barrier term ``Q_dot phi / delta`` of eq. (36), N·m·rad (the paper: 1).
+    """
+
+    k1: float | tuple[float, ...] = 5.0
+    k2: float | tuple[float, ...] = 10.0
+    barrier: float = 1.0
+
+    @classmethod
+    def for_baxter(cls) -> ControllerGains:
+        """Our gains for Baxter's left arm (see the module docstring)."""
+        return cls(k1=5.0, k2=BAXTER_K2)
+
+
+@dataclass(slots=True)
+class ControlStep:
+    """Diagnostics of the last :meth:`AdaptiveNeuralController.step` (all vectors (n,)).
+
+    Attributes
+    ----------
+    time : float
+        Time since the episode's first step (s).
+    delta : float
+        Envelope ``delta(t)`` (rad).
+    error, phi, v_d, v_d_dot, e_v :
+        ``e`` (rad), ``phi`` (-), ``v_d`` (rad/s), ``v_d_dot`` (rad/s^2), ``e_v`` (rad/s).
+    compensation : ndarray of shape (4, n)
+        ``M-hat v_d_dot, C-hat v_d, G-hat, r-hat`` (N·m); their sum is the NN torque.
+    torque_raw, torque :
+        Torque of eq. (36) before and after clipping to the effort limits (N·m).
+    clipped, violated : ndarray of bool
+        Joints whose torque was clipped; joints outside the envelope (eq. 35 broken).
+    """
+
+    time: float
+    delta: float
+    error: np.ndarray
+    phi: np.ndarray
+    v_d: np.ndarray
+    v_d_dot: np.ndarray
+    e_v: np.ndarray
+    compensation: np.ndarray
+    torque_raw: np.ndarray
+    torque: np.ndarray
+    clipped: np.ndarray
+    violated: np.ndarray
+
+
+class _ObservationReader:
+    """Validated copies of the observation entries (one (5, n) buffer) and the time."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.shape = (n,)
+        self.buffer = np.zeros((len(OBS_KEYS), n))
+
+    def read(self, obs: Mapping[str, np.ndarray]) -> tuple[np.ndarray, float]:
+        buffer = self.buffer
+        for row, key in enumerate(OBS_KEYS):
+            try:
+                value = obs[key]
+            except (KeyError, TypeError):
+                raise ControlInputError(MESSAGES["missing"].format(key=key, keys=", ".join(OBS_KEYS))) from None
+            shape = value.shape if type(value) is np.ndarray else np.shape(value)
+            if shape != self.shape:
+                raise ControlInputError(MESSAGES["shape"].format(key=key, n=self.n, shape=shape))
+            buffer[row] = value
+        try:
+            time = obs["time"]
+        except (KeyError, TypeError):
+            raise ControlInputError(MESSAGES["missing"].format(key="time", keys="time")) from None
+        if np.shape(time) != (1,):
+            raise ControlInputError(MESSAGES["time_shape"].format(shape=np.shape(time)))
+        t = float(time[0])
+        if not math.isfinite(t):
+            raise ControlInputError(MESSAGES["nonfinite"].format(key="time"))
+        if not math.isfinite(buffer.sum()):                      # NaN, inf (or an overflowing sum)
+            bad = [key for row, key in enumerate(OBS_KEYS) if not np.isfinite(buffer[row]).all()]
+            if bad:
+                raise ControlInputError(MESSAGES["nonfinite"].format(key=bad[0]))
+        return buffer, t
+
+
+class AdaptiveNeuralController:
+    """Adaptive neural joint torque controller of eqs. (30)-(48) for an ``n``-joint arm.
+
+    Parameters
+    ----------
+    joint_limits : array of shape (n, 2)
+        Joint position limits (rad): the range of the theta grid.
+    velocity_limits : array of shape (n,)
+        Joint velocity limits (rad/s): the ranges of the theta_dot and v_d grids.
+    torque_limits : array of shape (n,)
+        Effort limits (N·m); the torque is clipped to ``[-limit, limit]``.
+    dt : float
+        Control step (s): the Euler step of the weight update (eq. 48). Consecutive
+        observations must be ``dt`` apart.
+    acceleration_limits : array of shape (n,), optional
+        Range of the v_d_dot grid (rad/s^2); default ``2 s^-1 x velocity_limits``.
+    gains : ControllerGains, optional
+    envelope : Envelope, optional
+        ``delta0, delta_inf, a, sigma`` (default the paper's 0.2, 0.04, 1, 1).
+    network : NetworkConfig, optional
+        Node counts, widths, ``Gamma``, ``rho``, weight storage.
+    learning : bool, default True
+        ``False`` holds the NN weights at zero (the paper's "without NN learning").
+    implementation : {"fast", "plain"}, default "fast"
+        :class:`.rbf.FastDynamicsNetworks` or the direct :class:`.rbf.PlainDynamicsNetworks`.
+    clamp_margin : float, default 0.01
+        Relative margin inside the envelope interval where ``e / delta`` is clamped.
+    widen_envelope : bool, default False
+        Raise ``delta0`` for an initial error outside the envelope instead of refusing it.
+
+    Attributes
+    ----------
+    networks : FastDynamicsNetworks or PlainDynamicsNetworks
+        The four RBF estimates (their weights start at zero).
+    last_ : ControlStep or None
+        Diagnostics of the last step.
+    delta0_ : float or None
+        The envelope's ``delta0`` in use this episode (differs from ``envelope.delta0`` only
+        after widening).
+    n_steps_, n_violations_, n_clipped_ : int
+        Steps this episode; steps with an envelope violation; clipped (step, joint) torques.
+    n_violations_per_joint_, n_clipped_per_joint_ : ndarray of int, shape (n,)
+        The same per joint.
+    """
+
+    def __init__(self, *, joint_limits: np.ndarray, velocity_limits: np.ndarray, torque_limits: np.ndarray,
+                 dt: float, acceleration_limits: np.ndarray | None = None,
+                 gains: ControllerGains | None = None, envelope: Envelope | None = None,
+                 network: NetworkConfig | None = None, learning: bool = True, implementation: str = "fast",
+                 clamp_margin: float = DEFAULT_CLAMP_MARGIN, widen_envelope: bool = False,
+                 anti_windup: bool = True) -> None:
+        limits = np.asarray(joint_limits, dtype=float)
+        if limits.ndim != 2 or limits.shape[1] != 2:
+            raise InvalidInputError(f"joint_limits must have shape (n, 2), got {limits.shape}")
+        n = limits.shape[0]
+        self.n = n
+        velocity = _per_joint("velocity_limits", velocity_limits, n)
+        if acceleration_limits is None:
+            acceleration_limits = ACCELERATION_PER_VELOCITY * velocity
+        self.torque_limits = _per_joint("torque_limits", torque_limits, n)
+        self._limits = self.torque_limits.tolist()
+        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+            raise InvalidInputError(f"dt must be a finite number of seconds > 0, got {dt!r}")
+        self.dt = float(dt)
+        self.gains = gains or ControllerGains()
+        self.k1 = _per_joint("k1", self.gains.k1, n)
+        self.k2 = _per_joint("k2", self.gains.k2, n)
+        if not (math.isfinite(self.gains.barrier) and self.gains.barrier > 0):
+            raise InvalidInputError(f"barrier gain must be finite and > 0, got {self.gains.barrier!r}")
+        self.envelope = envelope or Envelope()
+        self.network = network or NetworkConfig()
+        if implementation not in ("fast", "plain"):
+            raise InvalidInputError(f"implementation must be 'fast' or 'plain', got {implementation!r}")
+        if not (0 < clamp_margin < 1):
+            raise InvalidInputError(f"clamp_margin must be in (0, 1), got {clamp_margin!r}")
+        self.learning = bool(learning)
+        self.implementation = implementation
+        self.clamp_margin = float(clamp_margin)
+        self.widen_envelope = bool(widen_envelope)
+        self.anti_windup = bool(anti_windup)
+        blocks = input_blocks(limits, velocity, acceleration_limits, self.network.nodes, self.network.width)
+        cls = FastDynamicsNetworks if implementation == "fast" else PlainDynamicsNetworks
+        self.networks = cls(blocks, self.dt, self.network)
+        self._reader = _ObservationReader(n)
+        self._zeros = np.zeros((4, n))
+        self.reset()
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def for_baxter(cls, dt: float = 0.001, **kwargs: object) -> AdaptiveNeuralController:
+        """Baxter's left arm: its joint, velocity and effort limits (``envs.robot``), the paper's
+        network sizes (3 nodes per dimension, N = 2187) and envelope, our default gains.
+
+        Keyword arguments override any constructor parameter (e.g. ``torque_limits`` read from
+        an environment's action space, ``learning=False``).
+        """
+        from envs.robot import ARM_JOINTS, BaxterConfig
+
+        defaults: dict[str, object] = {
+            "joint_limits": np.array([[j.lower, j.upper] for j in ARM_JOINTS]),
+            "velocity_limits": np.array([j.velocity for j in ARM_JOINTS]),
+            "torque_limits": np.array(BaxterConfig().effort_limits),
+            "gains": ControllerGains.for_baxter(),
+        }
+        defaults.update(kwargs)
+        return cls(dt=dt, **defaults)
+
+    def reset(self) -> None:
+        """Start a new episode: weights to zero, the next step defines ``e(0)`` and ``t = 0``."""
+        self.networks.reset()
+        self._lo: np.ndarray | None = None
+        self._hi: np.ndarray | None = None
+        self._t0 = 0.0
+        self._t_prev: float | None = None
+        self.delta0_: float | None = None
+        self._envelope = self.envelope
+        self._last: tuple | None = None
+        self._joint_constants: list[tuple[float, ...]] = []
+        self.n_steps_ = 0
+        self.n_held_ = 0
+        self.n_violations_ = 0
+        self.n_violations_per_joint_ = np.zeros(self.n, dtype=int)
+        self.n_clipped_per_joint_ = np.zeros(self.n, dtype=int)
+
+    # ------------------------------------------------------------------ control
+    def _start(self, e0: np.ndarray, t: float) -> None:
+        envelope = self.envelope
+        lo, hi = branch_bounds(e0, envelope.sigma)
+        bound = np.where(e0 >= 0, hi, lo)          # |z(0)| must stay below it
+        outside = np.abs(e0) >= bound * envelope.delta0
+        if np.any(outside):
+            if not self.widen_envelope:
+                joints = ", ".join(f"joint {i}: e(0) = {e0[i]:+.4g} rad" for i in np.flatnonzero(outside))
+                raise InitialErrorError(MESSAGES["initial"].format(joints=joints, delta0=envelope.delta0))
+            delta0 = float(np.max(np.abs(e0) / bound) / 0.8)
+            envelope = dataclasses.replace(envelope, delta0=delta0)
+        self._envelope = envelope
+        self.delta0_ = envelope.delta0
+        self._lo, self._hi = lo, hi
+        self._t0 = t
+        margin = 1.0 - self.clamp_margin
+        self._joint_constants = [(float(lo[i]), float(hi[i]), -margin * float(lo[i]), margin * float(hi[i]),
+                                  float(self.k1[i]), float(self.k2[i])) for i in range(self.n)]
+
+    def step(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Joint torques (N·m, shape (n,), clipped to the effort limits) for one observation.
+
+        ``obs`` holds ``qpos, qvel, q_ref, qd_ref, qdd_ref`` (each (n,): rad, rad/s, rad/s^2)
+        and ``time`` ((1,), s), like the environments' observations. Updates the NN weights
+        (eq. 48) after computing the torque.
+        """
+        values, t = self._reader.read(obs)
+        if self._lo is None:
+            self._start(values[0] - values[2], t)
+        else:
+            prev = self._t_prev
+            if t < prev:
+                raise ControlInputError(MESSAGES["backwards"].format(t=t, prev=prev))
+            if abs((t - prev) - self.dt) > 1e-6 * self.dt + 1e-12:
+                raise ControlInputError(MESSAGES["dt"].format(step=t - prev, dt=self.dt))
+        self._t_prev = t
+        delta, delta_dot, delta_ddot = self._envelope.derivatives(t - self._t0)
+        q, qd, q_ref, qd_ref, qdd_ref = values.tolist()
+        # Per-joint scalar arithmetic (7 joints: cheaper than many tiny array operations).
+        inv_delta = 1.0 / delta
+        ratio = delta_dot * inv_delta                              # delta_dot / delta
+        curvature = (delta_ddot * delta - delta_dot * delta_dot) * inv_delta * inv_delta
+        barrier = self.gains.barrier * inv_delta
+        n = self.n
+        e, phi, v_d, v_d_dot, e_v, feedback = ([0.0] * n for _ in range(6))
+        violated = False
+        for i, (lo, hi, z_low, z_high, k1, k2) in enumerate(self._joint_constants):
+            err = q[i] - q_ref[i]
+            err_dot = qd[i] - qd_ref[i]
+            z = err * inv_delta                                     # e / delta
+            held = False
+            if z >= z_high or z <= z_low:                          # safety clamp (transform.clamp_ratio)
+                if z >= hi or z <= -lo:
+                    violated = True
+                    self.n_violations_per_joint_[i] += 1
+                z = z_high if z >= z_high else z_low
+                held = True
+            a_side, b_side = z + lo, hi - z
+            phi_i = math.log(a_side / b_side)                       # eq. (34)
+            l_prime = 1.0 / a_side + 1.0 / b_side                   # L_i'(H_i(phi_i)), eq. (37)
+            v = qd_ref[i] + ratio * err - k1 * delta * phi_i        # eq. (33)
+            phi_dot = 0.0 if held else l_prime * (err_dot - ratio * err) * inv_delta
+            v_dot = (qdd_ref[i] - k1 * (delta_dot * phi_i + delta * phi_dot)
+                     + curvature * err + ratio * err_dot)          # d/dt of eq. (33)
+            ev = qd[i] - v
+            e[i], phi[i], v_d[i], v_d_dot[i], e_v[i] = err, phi_i, v, v_dot, ev
+            feedback[i] = -k2 * ev - barrier * l_prime * phi_i      # eq. (36) without the NN terms
+        if self.learning:
+            compensation = self.networks.estimate(values[0], values[1], v_d, v_d_dot)
+            nn = compensation.sum(axis=0).tolist()
+            torque_raw = [f + c for f, c in zip(feedback, nn, strict=True)]
+        else:
+            compensation = self._zeros
+            torque_raw = feedback
+        torque = torque_raw.copy()
+        saturated = False
+        for i, limit in enumerate(self._limits):
+            value = torque_raw[i]
+            if value > limit or value < -limit:                    # clip to the effort limit
+                torque[i] = limit if value > 0 else -limit
+                self.n_clipped_per_joint_[i] += 1
+                saturated = True
+        if self.learning:
+            if self.anti_windup and (saturated or violated):
+                self.n_held_ += 1                                  # weights held this step
+            else:
+                self.networks.update(e_v)                          # eq. (48)
+        self.n_steps_ += 1
+        if violated:
+            self.n_violations_ += 1
+        self._last = (t - self._t0, delta, e, phi, v_d, v_d_dot, e_v, compensation, torque_raw, torque)
+        return np.array(torque)
+
+    @property
+    def last_(self) -> ControlStep | None:
+        """Diagnostics of the last step (:class:`ControlStep`), or None before the first."""
+        if self._last is None:
+            return None
+        t, delta, e, phi, v_d, v_d_dot, e_v, compensation, torque_raw, torque = self._last
+        lo, hi = self._lo, self._hi
+        e = np.array(e)
+        z = e / delta
+        torque_raw, torque = np.array(torque_raw), np.array(torque)
+        return ControlStep(t, delta, e, np.array(phi), np.array(v_d), np.array(v_d_dot), np.array(e_v),
+                           np.array(compensation), torque_raw, torque, torque != torque_raw,
+                           (z <= -lo) | (z >= hi))
+
+    @property
+    def n_clipped_(self) -> int:
+        """Clipped (step, joint) torques this episode."""
+        return int(self.n_clipped_per_joint_.sum())
+
+    def weight_column_norms(self, network: str = "G") -> np.ndarray:
+        """Norms of the columns of a network's weight matrix (Fig. 8b shows ``W_G``), shape (n,)."""
+        return self.networks.column_norms(network)
+
+    @property
+    def n_weights(self) -> int:
+        """Number of NN weights (398,034 for Baxter with the paper's sizes)."""
+        return self.networks.n_weights
+
+
+class ComputedTorqueController:
+    """Computed-torque baseline with the nominal (payload-free) rigid-body model.
+
+    ``tau = M0(q) (qdd_ref - kd e_dot - kp e) + b0(q, qd) - g_comp(q)`` (N·m), evaluated by
+    ``mujoco.mj_inverse`` on a separate model without the payload (the controller's
+    belief); ``b0`` holds Coriolis, centrifugal, gravity and joint damping, ``g_comp`` is the
+    robot's built-in gravity compensation (``qfrc_gravcomp``), which the simulator adds by itself.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        The nominal model (e.g. ``envs.robot.build_model(BaxterConfig(payload_mass=0))``).
+    torque_limits : array of shape (n,)
+        Effort limits (N·m) for clipping.
+    kp, kd : float or array of shape (n,)
+        PD gains on the error, 1/s^2 and 1/s (default 100 and 20: critically damped, 10 rad/s).
+    joint_names : sequence of str, optional
+        Joints driven, in observation order (default Baxter's left arm ``envs.robot.JOINT_NAMES``).
+    """
+
+    def __init__(self, model: mujoco.MjModel, *, torque_limits: np.ndarray, kp: float | np.ndarray = 100.0,
+                 kd: float | np.ndarray = 20.0, joint_names: Sequence[str] | None = None) -> None:
+        if joint_names is None:
+            from envs.robot import JOINT_NAMES
+            joint_names = JOINT_NAMES
+        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) for name in joint_names]
+        missing = [name for name, index in zip(joint_names, ids, strict=True) if index < 0]
+        if missing:
+            raise InvalidInputError(f"the nominal model lacks joints {missing}")
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.n = len(ids)
+        self._qpos_adr = model.jnt_qposadr[ids].copy()
+        self._dof_adr = model.jnt_dofadr[ids].copy()
+        self.torque_limits = _per_joint("torque_limits", torque_limits, self.n)
+        self.kp = _per_joint("kp", kp, self.n, positive=False)
+        self.kd = _per_joint("kd", kd, self.n, positive=False)
+        self._reader = _ObservationReader(self.n)
+        self.n_clipped_per_joint_ = np.zeros(self.n, dtype=int)
+        self.last_torque_raw_: np.ndarray | None = None
+
+    @classmethod
+    def for_baxter(cls, dt: float = 0.001, config: object | None = None,
+                   **kwargs: object) -> ComputedTorqueController:
+        """The payload-free Baxter model (``config``: a :class:`envs.robot.BaxterConfig` whose
+        payload is set to 0; default the environment's defaults) at control step ``dt``."""
+        from envs.robot import BaxterConfig, build_model
+
+        base = config if config is not None else BaxterConfig()
+        nominal = dataclasses.replace(base, payload_mass=0.0, timestep=dt)
+        kwargs.setdefault("torque_limits", np.array(nominal.effort_limits))
+        return cls(build_model(nominal), **kwargs)
+
+    def reset(self) -> None:
+        """Nothing is learned; resets the counters."""
+        self.n_clipped_per_joint_[:] = 0
+
+    @property
+    def n_clipped_(self) -> int:
+        """Clipped (step, joint) torques since the last reset."""
+        return int(self.n_clipped_per_joint_.sum())
+
+    def step(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Joint torques (N·m, shape (n,), clipped) for one observation (as the adaptive controller's)."""
+        values, _ = self._reader.read(obs)
+        q, qd, q_ref, qd_ref, qdd_ref = values
+        d = self.data
+        d.qpos[self._qpos_adr] = q
+        d.qvel[self._dof_adr] = qd
+        d.qacc[self._dof_adr] = qdd_ref - self.kd * (qd - qd_ref) - self.kp * (q - q_ref)
+        mujoco.mj_inverse(self.model, d)
+        torque_raw = d.qfrc_inverse[self._dof_adr] - d.qfrc_gravcomp[self._dof_adr]
+        limit = self.torque_limits
+        torque = np.minimum(np.maximum(torque_raw, -limit), limit)
+        clipped = torque != torque_raw
+        if clipped.any():
+            self.n_clipped_per_joint_ += clipped
+        self.last_torque_raw_ = torque_raw
+        return torque
+
+
+CONTROLLERS = ("rbfnn", "no-nn", "computed-torque")
+
+
+def make_controller(name: str, *, dt: float = 0.001, torque_limits: np.ndarray | None = None,
+                    config: object | None = None,
+                    **kwargs: object) -> AdaptiveNeuralController | ComputedTorqueController:
+    """One of :data:`CONTROLLERS` for Baxter's left arm.
+
+    ``"rbfnn"``: :meth:`AdaptiveNeuralController.for_baxter`; ``"no-nn"``: the same with
+    ``learning=False``; ``"computed-torque"``: :meth:`ComputedTorqueController.for_baxter`
+    (``config`` is the environment's :class:`envs.robot.BaxterConfig`). ``kwargs`` go to the
+    constructor.
+    """
+    if name not in CONTROLLERS:
+        raise InvalidInputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
+    if torque_limits is not None:
+        kwargs["torque_limits"] = np.asarray(torque_limits, dtype=float)
+    if name == "computed-torque":
+        return ComputedTorqueController.for_baxter(dt, config, **kwargs)
+    if name == "no-nn":
+        kwargs["learning"] = False
+    return AdaptiveNeuralController.for_baxter(dt, **kwargs)

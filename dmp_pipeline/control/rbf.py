@@ -1,0 +1,794 @@
+"""Gaussian RBF networks (eqs. 27-29) and the adaptive estimates of M, C, G and r (eqs. 39-41, 48).
+
+Basis functions
+---------------
+Eq. (28), ``s_i(x) = exp(-|x - kappa_i|^2 / chi_i^2)``, is applied to *normalised* inputs: each
+input dimension ``d`` is divided by its own width ``chi_d = width * spacing_d``, where
+``spacing_d`` is the distance between neighbouring node centres of that dimension. So, in
+physical units,
+
+    s_i(x) = exp(-sum_d ((x_d - kappa_id) / chi_d)^2)                                   (28)
+
+(inputs of different units and ranges, rad and rad/s, get comparable resolution).
+
+Node placement (the paper's section V-A: "three nodes for each input dimension, centres
+distributed evenly within the limits of the joint position and joint velocity"):
+
+* :class:`GridSpec` is one 7-D (in general m-D) block: ``nodes`` centres per dimension at
+  ``lower + j * spacing``, ``j = 0..nodes-1``, from the lower to the upper limit
+  (``spacing = (upper - lower) / (nodes - 1)``), and the full tensor grid of
+  ``nodes^m`` centres: ``N = 3^7 = 2187`` for one arm's joint angles.
+* The networks' inputs are concatenations of such blocks: ``theta`` (joint limits),
+  ``theta_dot`` and ``v_d`` (+-velocity limits) and ``v_d_dot`` (+-acceleration range).
+  A full grid over 14 or 28 dimensions (3^14, 3^28 nodes) is impossible, and the paper
+  gives ``2N`` nodes for C-hat(theta, theta_dot) and ``4N`` for r-hat(theta, theta_dot, v_d,
+  v_d_dot): ``N`` per 7-D input block. :class:`CrossGridRBF` places them so: for every block
+  ``b`` one sub-grid, the ``N``-node grid over block ``b``'s coordinates with the *other*
+  blocks' coordinates at the centre of their ranges (a "cross" of the tensor grid through
+  its centre). Each node is an ordinary eq. (28) Gaussian of the whole input.
+
+Widths: ``width = 1`` (the default) makes ``chi_d`` the node spacing, so neighbouring nodes
+of a dimension overlap at ``exp(-1)`` and the far node of a 3-node axis still sees
+``exp(-4)``; for Baxter's s1 (limits -2.147..1.047 rad) the theta centres are -2.147, -0.55
+and 1.047 rad with ``chi = 1.597`` rad. Everything is then smooth over the small region the
+circle visits (``|S_G|^2 = 4.6-4.9`` along it).
+
+Separable evaluation (the fast path)
+------------------------------------
+A Gaussian with a diagonal width is a product of one-dimensional factors, so the
+activations of a tensor grid are an outer product (:func:`grid_activations`) instead of
+2187 distances in 7-D. :class:`FastDynamicsNetworks` splits the 7 dimensions of a block into
+groups of 3 and 4: both groups' factor tables (27 and 81 values) and the block's centre
+activation are one ``exp`` of a quadratic form of the input, and the 2187 activations are
+their 27 x 81 outer product. A cross sub-grid's activations are the block's grid
+activations times the other blocks' centre activations (scalars).
+
+Networks and update law
+-----------------------
+With ``n`` joints and the basis ``S`` of a network (length ``N_net``):
+
+* vector estimates (eq. 41): ``G-hat = W_G^T S_G(theta)``, ``r-hat = W_r^T S_r(...)`` with
+  weights of shape ``(N_net, n)`` (``N`` and ``4N`` nodes);
+* matrix estimates: ``M-hat(theta) = W_M^T S_M`` with the paper's block form
+  ``W_M in R^{nN x n}``, ``S_M = blockdiag(S, ..., S) in R^{nN x n}``, so that
+  ``M-hat v = W_M^T (v kron S)``. We store ``W_M`` as ``(N, n, n)`` with
+  ``W[k, j, i] = W_M^paper[j N + k, i]``; the same for C-hat (``2N`` nodes).
+* update law (eq. 48), integrated with explicit Euler at the control step ``dt``:
+  ``W <- W - dt Gamma ((S kron u) e_v^T + rho W)`` with ``u = v_d_dot`` for M, ``v_d`` for C
+  and ``u = 1`` for G and r. The torque of a step uses the weights *before* its update.
+
+For Baxter (n = 7, N = 2187) that is 107,163 (M) + 214,326 (C) + 15,309 (G) + 61,236 (r)
+= 398,034 weights.
+
+:class:`PlainDynamicsNetworks` is a direct transcription (full centre list, dense Euler update
+of every weight each step), :class:`FastDynamicsNetworks` the same arithmetic organised for
+speed (tested equal to 1e-11):
+
+* separable activations, computed once per block and shared by the four networks;
+* the weights of each activation block stored side by side, so one matrix-vector product
+  per block (four per step) gives all four estimates, and one small matrix product reads
+  them out;
+* the ``rho`` decay of eq. (48) kept as one scalar factor per network (``W = alpha V``);
+* the rank-1 updates of the last ``flush_every`` steps kept pending: their effect on a new
+  output is a sum over the pending steps of kernel values ``phi_tau . phi_t``, and for a
+  tensor grid ``P_tau . P_t`` is the product of the two groups' table dot products (27 and
+  81 terms); every ``flush_every`` steps they are added to the weights in one matrix
+  product per block. A rank-1 update of all 398,034 weights in place (BLAS ``ger``) costs
+  about three matrix-vector products (154 us against 53 us here); the pending scheme about
+  one (30 us for the kernel sums, 29 us for the amortised flush).
+
+Weights may be stored in float32 (the default: 1.5x the speed of float64; torques stay
+within 5e-7 relative of the float64 reference over the 20 s circle, see
+``benchmarks/bench_control.py``).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import blas
+
+from ..errors import InvalidInputError
+
+#: Networks in the order of the rows returned by ``estimate``: M-hat v_d_dot, C-hat v_d, G-hat, r-hat.
+NETWORKS = ("M", "C", "G", "r")
+#: Input blocks: joint angles, joint velocities, desired velocity v_d, its derivative v_d_dot.
+BLOCKS = ("theta", "theta_dot", "v_d", "v_d_dot")
+#: Blocks each network reads (eq. 39): M(theta), C(theta, theta_dot), G(theta), r(theta, theta_dot, v_d, v_d_dot).
+NETWORK_BLOCKS = {"M": (0,), "C": (0, 1), "G": (0,), "r": (0, 1, 2, 3)}
+#: Matrix estimates (M, C) multiply a vector (v_d_dot, v_d); vector estimates (G, r) do not.
+MATRIX_NETWORKS = {"M": True, "C": True, "G": False, "r": False}
+
+
+# ----------------------------------------------------------------------------------------------
+# Basis functions
+# ----------------------------------------------------------------------------------------------
+
+def gaussian_rbf(x: np.ndarray, centres: np.ndarray, chi: np.ndarray | float) -> np.ndarray:
+    """Eq. (28) for every node (plain path): ``exp(-sum_d ((x_d - kappa_id) / chi_d)^2)``.
+
+    Parameters
+    ----------
+    x : array of shape (m,)
+        Input.
+    centres : array of shape (N, m)
+        Node centres ``kappa_i``.
+    chi : float or array of shape (m,)
+        Width per input dimension (same unit as ``x``).
+
+    Returns
+    -------
+    ndarray of shape (N,)
+    """
+    diff = (np.asarray(x, dtype=float)[None, :] - centres) / chi
+    return np.exp(-np.sum(diff * diff, axis=1))
+
+
+def grid_activations(factors: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """Activations of a tensor grid from its per-dimension factors (separable eq. 28).
+
+    Parameters
+    ----------
+    factors : array of shape (..., m, nodes)
+        ``factors[..., d, j] = exp(-((x_d - c_dj) / chi_d)^2)``.
+    out : array of shape (..., nodes**m), optional
+        Written in place (it may have another float dtype).
+
+    Returns
+    -------
+    ndarray of shape (..., nodes**m)
+        Outer product over the ``m`` dimensions, the first dimension varying slowest (the
+        order of :meth:`GridSpec.centres`).
+    """
+    factors = np.asarray(factors)
+    batch, (m, nodes) = factors.shape[:-2], factors.shape[-2:]
+    if m == 1:
+        if out is None:
+            return factors[..., 0, :].copy()
+        out[...] = factors[..., 0, :]
+        return out
+    # build from the last dimension up, so that every product has a long inner loop
+    acc = factors[..., m - 1, :]
+    for d in range(m - 2, 0, -1):
+        acc = (factors[..., d, :, None] * acc[..., None, :]).reshape(*batch, -1)
+    first = factors[..., 0, :, None]
+    if out is None:
+        return (first * acc[..., None, :]).reshape(*batch, -1)
+    view = out.reshape(*batch, nodes, -1)
+    if not np.shares_memory(view, out):  # pragma: no cover - reshape of a contiguous row is a view
+        raise InvalidInputError("grid_activations: out must allow a reshaping view")
+    np.multiply(first, acc[..., None, :], out=view)
+    return out
+
+
+def _vector(name: str, value: object, size: int | None = None) -> np.ndarray:
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"{name} must be numbers, got {value!r}") from None
+    if array.ndim != 1 or (size is not None and array.shape != (size,)):
+        expected = f"({size},)" if size is not None else "(m,)"
+        raise InvalidInputError(f"{name} must have shape {expected}, got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise InvalidInputError(f"{name} contains NaN or inf")
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True)
+class GridSpec:
+    """A tensor grid of Gaussian nodes over one input block.
+
+    Parameters
+    ----------
+    lower, upper : array of shape (m,)
+        Range of each input dimension (the outermost centres); ``upper > lower``.
+    nodes : int, default 3
+        Centres per dimension (>= 2), evenly spread from ``lower`` to ``upper``.
+    width : float, default 1.0
+        Gaussian width ``chi`` in units of the centre spacing of each dimension.
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    nodes: int = 3
+    width: float = 1.0
+
+    def __post_init__(self) -> None:
+        lower = _vector("grid lower", self.lower)
+        upper = _vector("grid upper", self.upper, lower.size)
+        if np.any(upper <= lower):
+            raise InvalidInputError(f"grid upper must exceed lower in every dimension, got "
+                                    f"lower={lower.tolist()}, upper={upper.tolist()}")
+        if isinstance(self.nodes, bool) or not isinstance(self.nodes, (int, np.integer)) or self.nodes < 2:
+            raise InvalidInputError(f"grid nodes must be an integer >= 2, got {self.nodes!r}")
+        if not (isinstance(self.width, (int, float)) and math.isfinite(self.width) and self.width > 0):
+            raise InvalidInputError(f"grid width must be a finite number > 0, got {self.width!r}")
+        object.__setattr__(self, "lower", lower)
+        object.__setattr__(self, "upper", upper)
+        object.__setattr__(self, "nodes", int(self.nodes))
+
+    @property
+    def n_dims(self) -> int:
+        """Input dimension ``m``."""
+        return int(self.lower.size)
+
+    @property
+    def n_nodes(self) -> int:
+        """``nodes ** m``."""
+        return self.nodes ** self.n_dims
+
+    @property
+    def spacing(self) -> np.ndarray:
+        """Distance between neighbouring centres per dimension, shape (m,)."""
+        return (self.upper - self.lower) / (self.nodes - 1)
+
+    @property
+    def chi(self) -> np.ndarray:
+        """Gaussian width per dimension (input units), shape (m,)."""
+        return self.width * self.spacing
+
+    @property
+    def midpoint(self) -> np.ndarray:
+        """Centre of the range per dimension, shape (m,)."""
+        return 0.5 * (self.lower + self.upper)
+
+    def axis_centres(self) -> np.ndarray:
+        """Centres per dimension, shape (m, nodes)."""
+        return self.lower[:, None] + np.arange(self.nodes)[None, :] * self.spacing[:, None]
+
+    def unit_centres(self) -> np.ndarray:
+        """Centres per dimension relative to the midpoint in units of ``chi``, shape (nodes,)."""
+        return (np.arange(self.nodes) - 0.5 * (self.nodes - 1)) / self.width
+
+    def centres(self) -> np.ndarray:
+        """All ``nodes^m`` centres, shape (nodes^m, m), first dimension varying slowest."""
+        axes = self.axis_centres()
+        return np.array(list(itertools.product(*axes)), dtype=float).reshape(self.n_nodes, self.n_dims)
+
+    def factors(self, x: np.ndarray) -> np.ndarray:
+        """Per-dimension Gaussian factors, shape (m, nodes)."""
+        z = (np.asarray(x, dtype=float) - self.midpoint) / self.chi
+        d = z[:, None] - self.unit_centres()[None, :]
+        return np.exp(-(d * d))
+
+    def activations(self, x: np.ndarray) -> np.ndarray:
+        """Eq. (28) for every grid node by the separable product, shape (nodes^m,)."""
+        return grid_activations(self.factors(x))
+
+    def centre_activation(self, x: np.ndarray) -> float:
+        """Activation of a Gaussian at the range's midpoint (what other blocks see of this one)."""
+        z = (np.asarray(x, dtype=float) - self.midpoint) / self.chi
+        return float(np.exp(-(z @ z)))
+
+
+class CrossGridRBF:
+    """Gaussian basis over a concatenated input with one tensor sub-grid per block.
+
+    Sub-grid ``b`` has ``blocks[b].n_nodes`` nodes whose centres are block ``b``'s grid, all
+    other input coordinates at the midpoints of their ranges (see the module docstring).
+    With a single block this is an ordinary full tensor grid.
+
+    Parameters
+    ----------
+    blocks : sequence of GridSpec
+        The input blocks in input order.
+    """
+
+    def __init__(self, blocks: Sequence[GridSpec]) -> None:
+        if not blocks:
+            raise InvalidInputError("CrossGridRBF needs at least one GridSpec block")
+        self.blocks = tuple(blocks)
+        sizes = [b.n_dims for b in self.blocks]
+        edges = np.concatenate([[0], np.cumsum(sizes)])
+        self.input_slices = tuple(slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True))
+        counts = [b.n_nodes for b in self.blocks]
+        node_edges = np.concatenate([[0], np.cumsum(counts)])
+        self.node_slices = tuple(slice(int(a), int(b)) for a, b in zip(node_edges[:-1], node_edges[1:],
+                                                                           strict=True))
+
+    @property
+    def n_inputs(self) -> int:
+        """Length of the concatenated input."""
+        return self.input_slices[-1].stop
+
+    @property
+    def n_nodes(self) -> int:
+        """Total number of nodes (sum over the sub-grids)."""
+        return self.node_slices[-1].stop
+
+    def chi(self) -> np.ndarray:
+        """Width per input dimension, shape (n_inputs,)."""
+        return np.concatenate([b.chi for b in self.blocks])
+
+    def centres(self) -> np.ndarray:
+        """All node centres, shape (n_nodes, n_inputs)."""
+        mid = np.concatenate([b.midpoint for b in self.blocks])
+        out = np.tile(mid, (self.n_nodes, 1))
+        for block, rows, cols in zip(self.blocks, self.node_slices, self.input_slices, strict=True):
+            out[rows, cols] = block.centres()
+        return out
+
+    def activations(self, x: np.ndarray) -> np.ndarray:
+        """Separable evaluation of eq. (28) at every node, shape (n_nodes,)."""
+        x = np.asarray(x, dtype=float)
+        parts = [x[cols] for cols in self.input_slices]
+        centre = np.array([b.centre_activation(p) for b, p in zip(self.blocks, parts, strict=True)])
+        out = []
+        for index, (block, part) in enumerate(zip(self.blocks, parts, strict=True)):
+            others = float(np.prod(np.delete(centre, index)))
+            out.append(others * block.activations(part))
+        return np.concatenate(out)
+
+    def activations_plain(self, x: np.ndarray) -> np.ndarray:
+        """Eq. (28) by distances to every centre (reference for :meth:`activations`)."""
+        return gaussian_rbf(x, self.centres(), self.chi())
+
+
+class AdaptiveRBFNetwork:
+    """One estimate of eq. (41) with the update law of eq. (48) (plain, dense arithmetic).
+
+    Output ``W^T (S kron u)``: ``sum_{k,j} S_k u_j W[k, j, :]`` (for a vector estimate ``u = 1``).
+
+    Parameters
+    ----------
+    basis : CrossGridRBF
+        The network's nodes.
+    n_outputs : int
+        Output dimension ``n`` (joints).
+    matrix : bool, default False
+        A matrix estimate (M, C: ``u`` has ``n`` entries) or a vector estimate (G, r: ``u = 1``).
+    gamma, rho : float
+        Adaptation gain ``Gamma`` (scalar times identity) and sigma-modification ``rho`` of eq. (48).
+
+    Attributes
+    ----------
+    weights_ : ndarray of shape (n_nodes, n_multipliers, n_outputs)
+        Current weights (``weights_[k, j, i] = W^paper[j N + k, i]``), zero after construction.
+    """
+
+    def __init__(self, basis: CrossGridRBF, n_outputs: int, matrix: bool = False,
+                 gamma: float = 1.0, rho: float = 0.0) -> None:
+        self.basis = basis
+        self.n_outputs = int(n_outputs)
+        self.matrix = bool(matrix)
+        self.n_multipliers = self.n_outputs if self.matrix else 1
+        self.gamma = float(gamma)
+        self.rho = float(rho)
+        self.weights_ = np.zeros((basis.n_nodes, self.n_multipliers, self.n_outputs))
+
+    @property
+    def n_weights(self) -> int:
+        """Number of weights."""
+        return int(self.weights_.size)
+
+    def reset(self) -> None:
+        """Weights back to zero (the paper's initialisation)."""
+        self.weights_[...] = 0.0
+
+    def _multiplier(self, u: np.ndarray | None) -> np.ndarray:
+        if not self.matrix:
+            return np.ones(1)
+        return np.asarray(u, dtype=float)
+
+    def output(self, s: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+        """Estimate of eq. (41) times ``u``, shape (n_outputs,)."""
+        return np.einsum("k,j,kji->i", s, self._multiplier(u), self.weights_)
+
+    def update(self, s: np.ndarray, u: np.ndarray | None, e_v: np.ndarray, dt: float) -> None:
+        """One explicit Euler step of eq. (48): ``W += dt * (-Gamma ((S kron u) e_v^T + rho W))``."""
+        grad = np.einsum("k,j,i->kji", s, self._multiplier(u), e_v)
+        self.weights_ += dt * (-self.gamma * (grad + self.rho * self.weights_))
+
+
+# ----------------------------------------------------------------------------------------------
+# The four estimates of eq. (39)
+# ----------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class NetworkConfig:
+    """Sizes, widths and adaptation gains of the four RBF networks (eqs. 39-41, 48).
+
+    Parameters
+    ----------
+    nodes : int, default 3
+        Centres per input dimension (the paper: 3, so ``N = 3^n``).
+    width : float, default 1.0
+        Gaussian width ``chi`` in units of the centre spacing (neighbouring nodes overlap at
+        ``exp(-1)``, the third node of a dimension still sees ``exp(-4)``).
+    gamma_m, gamma_c, gamma_g, gamma_r : float
+        Adaptation gains ``Gamma`` (scalar times identity) of eq. (48) for M, C, G, r.
+    rho_m, rho_c, rho_g, rho_r : float
+        sigma-modification constants ``rho`` of eq. (48).
+    weight_dtype : {"float32", "float64"}, default "float32"
+        Storage of the fast path's weights (the plain path is always float64).
+    flush_every : int, default 32
+        Fast path: pending rank-1 updates added to the weights every this many steps.
+    """
+
+    nodes: int = 3
+    width: float = 1.0
+    gamma_m: float = 2.0
+    gamma_c: float = 2.0
+    gamma_g: float = 20.0
+    gamma_r: float = 20.0
+    rho_m: float = 1e-3
+    rho_c: float = 1e-3
+    rho_g: float = 1e-3
+    rho_r: float = 1e-3
+    weight_dtype: str = "float32"
+    flush_every: int = 32
+
+    def __post_init__(self) -> None:
+        for name in ("gamma_m", "gamma_c", "gamma_g", "gamma_r", "rho_m", "rho_c", "rho_g", "rho_r"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise InvalidInputError(f"network {name} must be a finite number >= 0, got {value!r}")
+        if self.weight_dtype not in ("float32", "float64"):
+            raise InvalidInputError(f"weight_dtype must be 'float32' or 'float64', got {self.weight_dtype!r}")
+        if isinstance(self.flush_every, bool) or not isinstance(self.flush_every, int) or self.flush_every < 1:
+            raise InvalidInputError(f"flush_every must be an integer >= 1, got {self.flush_every!r}")
+
+    def gamma(self, network: str) -> float:
+        """``Gamma`` of a network (``"M"``, ``"C"``, ``"G"`` or ``"r"``)."""
+        return float(getattr(self, f"gamma_{network.lower()}"))
+
+    def rho(self, network: str) -> float:
+        """``rho`` of a network."""
+        return float(getattr(self, f"rho_{network.lower()}"))
+
+
+def input_blocks(joint_limits: np.ndarray, velocity_limits: np.ndarray, acceleration_limits: np.ndarray,
+                 nodes: int = 3, width: float = 1.0) -> tuple[GridSpec, ...]:
+    """The four input blocks' grids: theta within the joint limits, theta_dot and v_d within
+    +-velocity limits, v_d_dot within +-acceleration limits (each ``(n,)``, rad, rad/s, rad/s^2)."""
+    limits = np.asarray(joint_limits, dtype=float)
+    if limits.ndim != 2 or limits.shape[1] != 2:
+        raise InvalidInputError(f"joint_limits must have shape (n, 2), got {limits.shape}")
+    n = limits.shape[0]
+    vel = _vector("velocity_limits", velocity_limits, n)
+    acc = _vector("acceleration_limits", acceleration_limits, n)
+    for name, value in (("velocity_limits", vel), ("acceleration_limits", acc)):
+        if np.any(value <= 0):
+            raise InvalidInputError(f"{name} must be > 0, got {value.tolist()}")
+    return (GridSpec(limits[:, 0], limits[:, 1], nodes, width), GridSpec(-vel, vel, nodes, width),
+            GridSpec(-vel, vel, nodes, width), GridSpec(-acc, acc, nodes, width))
+
+
+class _DynamicsNetworksBase:
+    """Common construction and interface of the two implementations."""
+
+    def __init__(self, blocks: Sequence[GridSpec], dt: float, config: NetworkConfig) -> None:
+        if len(blocks) != 4:
+            raise InvalidInputError(f"need the 4 input blocks {BLOCKS}, got {len(blocks)}")
+        dims = {b.n_dims for b in blocks}
+        if len(dims) != 1:
+            raise InvalidInputError(f"input blocks must all have n dimensions, got {sorted(dims)}")
+        if not (math.isfinite(dt) and dt > 0):
+            raise InvalidInputError(f"dt must be a finite number of seconds > 0, got {dt!r}")
+        self.blocks = tuple(blocks)
+        self.n = dims.pop()
+        self.dt = float(dt)
+        self.config = config
+        self.bases = {name: CrossGridRBF([self.blocks[b] for b in NETWORK_BLOCKS[name]]) for name in NETWORKS}
+
+    def shapes(self) -> dict[str, tuple[int, int, int]]:
+        """Weight shape per network, ``(n_nodes, n_multipliers, n)``."""
+        return {name: (self.bases[name].n_nodes, self.n if MATRIX_NETWORKS[name] else 1, self.n)
+                for name in NETWORKS}
+
+    @property
+    def n_weights(self) -> int:
+        """Total number of weights of the four networks."""
+        return int(sum(np.prod(s) for s in self.shapes().values()))
+
+    def column_norms(self, network: str = "G") -> np.ndarray:
+        """Norms of the columns of the paper's weight matrix (e.g. ``W_G in R^{N x n}``), shape (n,)."""
+        weights = self.weights(network)
+        return np.sqrt(np.einsum("kji,kji->i", weights, weights))
+
+    def weights(self, network: str) -> np.ndarray:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+
+class PlainDynamicsNetworks(_DynamicsNetworksBase):
+    """M-hat, C-hat, G-hat, r-hat of eq. (41), transcribed directly (the reference implementation).
+
+    Every step computes each network's activations by distances to all its centres and
+    updates every weight by eq. (48). Same interface as :class:`FastDynamicsNetworks`.
+    """
+
+    def __init__(self, blocks: Sequence[GridSpec], dt: float, config: NetworkConfig | None = None) -> None:
+        super().__init__(blocks, dt, config or NetworkConfig())
+        self.networks = {name: AdaptiveRBFNetwork(self.bases[name], self.n, MATRIX_NETWORKS[name],
+                                                  self.config.gamma(name), self.config.rho(name))
+                         for name in NETWORKS}
+        self._centres = {name: basis.centres() for name, basis in self.bases.items()}
+        self._chi = {name: basis.chi() for name, basis in self.bases.items()}
+        self._last: tuple | None = None
+
+    def reset(self) -> None:
+        """All weights back to zero."""
+        for network in self.networks.values():
+            network.reset()
+        self._last = None
+
+    def estimate(self, theta: np.ndarray, theta_dot: np.ndarray, v_d: np.ndarray,
+                 v_d_dot: np.ndarray) -> np.ndarray:
+        """Rows ``M-hat v_d_dot, C-hat v_d, G-hat, r-hat`` (N·m), shape (4, n), with the current weights."""
+        x = np.concatenate([theta, theta_dot, v_d, v_d_dot])
+        multipliers = {"M": v_d_dot, "C": v_d, "G": None, "r": None}
+        s = {}
+        for name in NETWORKS:
+            cols = np.concatenate([np.arange(self.n * b, self.n * (b + 1)) for b in NETWORK_BLOCKS[name]])
+            s[name] = gaussian_rbf(x[cols], self._centres[name], self._chi[name])
+        self._last = (s, multipliers)
+        return np.stack([self.networks[name].output(s[name], multipliers[name]) for name in NETWORKS])
+
+    def update(self, e_v: np.ndarray) -> None:
+        """Eq. (48) with the inputs of the last :meth:`estimate` and the velocity error ``e_v`` (rad/s)."""
+        if self._last is None:
+            raise InvalidInputError("call estimate() before update()")
+        s, multipliers = self._last
+        for name in NETWORKS:
+            self.networks[name].update(s[name], multipliers[name], e_v, self.dt)
+
+    def weights(self, network: str) -> np.ndarray:
+        """Weights of one network, shape ``(n_nodes, n_multipliers, n)`` (a copy)."""
+        return self.networks[network].weights_.copy()
+
+
+class FastDynamicsNetworks(_DynamicsNetworksBase):
+    """M-hat, C-hat, G-hat, r-hat of eq. (41) with the update law (48), organised for speed.
+
+    Same arithmetic as :class:`PlainDynamicsNetworks` (see the module docstring for the
+    organisation); outputs agree to rounding with float64 storage.
+
+    Activations: the n dimensions of a block are split into two groups (the first
+    ``floor(n / 2)`` and the rest); the Gaussian factor tables of both groups (27 and 81
+    values for n = 7) and the block's centre activation are one ``exp`` of a quadratic form
+    of the input (one small batched matrix product), and the block's ``nodes^n``
+    activations are the outer product of the two tables.
+
+    Parameters
+    ----------
+    blocks : sequence of 4 GridSpec
+        Input blocks theta, theta_dot, v_d, v_d_dot (:func:`input_blocks`), same ``nodes``.
+    dt : float
+        Euler step of eq. (48) in s.
+    config : NetworkConfig
+    """
+
+    #: Column order of each block's weight matrix, and the order of the blocks' products in
+    #: the readout vector: the four r segments end up adjacent.
+    _COLUMNS = {0: ("M", "C", "G", "r"), 1: ("r", "C"), 2: ("r",), 3: ("r",)}
+    _Y_ORDER = (0, 2, 3, 1)
+
+    def __init__(self, blocks: Sequence[GridSpec], dt: float, config: NetworkConfig | None = None) -> None:
+        super().__init__(blocks, dt, config or NetworkConfig())
+        if len({b.nodes for b in self.blocks}) != 1:
+            raise InvalidInputError("the fast path needs the same number of nodes per dimension in every block")
+        n, nodes = self.n, self.blocks[0].nodes
+        self._dtype = np.dtype(self.config.weight_dtype)
+        self._gemm = blas.sgemm if self._dtype == np.float32 else blas.dgemm
+        n_nodes = self.blocks[0].n_nodes
+        # weights: one matrix per block, the networks' segments side by side
+        self._segments: dict[tuple[str, int], slice] = {}
+        widths = []
+        for b in range(4):
+            width = 0
+            for name in self._COLUMNS[b]:
+                cols = n * n if MATRIX_NETWORKS[name] else n
+                self._segments[(name, b)] = slice(width, width + cols)
+                width += cols
+            widths.append(width)
+        self._V = [np.zeros((n_nodes, w), dtype=self._dtype) for w in widths]
+        self._group_tables(n, nodes)
+        # features [x, x^2, 1] of each block's input: the log tables are a quadratic form
+        self._features = np.ones((4, 1, 2 * n + 1))
+        self._x = self._features[:, 0, :n]
+        self._x2 = self._features[:, 0, n:2 * n]
+        self._table = np.zeros((4, 1, self._n_table))
+        beta = [1.0 - self.dt * self.config.gamma(m) * self.config.rho(m) for m in NETWORKS]
+        if min(beta) <= 0:
+            raise InvalidInputError("dt * gamma * rho must be < 1 for every network (explicit Euler of eq. 48)")
+        self._beta = beta
+        self._step_gain = [self.dt * self.config.gamma(m) for m in NETWORKS]
+        K = self.config.flush_every
+        self._K = K
+        n1, n2 = self._group_sizes
+        width = max(n1, n2, n)
+        self._P = np.zeros((K, 4, n_nodes), dtype=self._dtype)           # activations of pending steps
+        self._P_view = [self._P[k].reshape(4, n1, n2) for k in range(K)]
+        # pending steps' vectors for the kernel phi_tau . phi_t, zero padded: rows 0-3 the blocks'
+        # first group tables, 4-7 their second group tables, 8-11 the networks' multipliers u
+        self._Z = np.zeros((12, K, width))
+        self._Z[10:12, :, 0] = 1.0                                        # G, r: u = 1
+        self._C = np.zeros((K, 4, 4))                                     # sub-grid coefficients (net, block)
+        self._C[:, 0, 0] = 1.0                                            # M: one block
+        self._C[:, 2, 0] = 1.0                                            # G: one block
+        self._R = np.zeros((K, 4, 4))                                     # -dt Gamma / alpha_{tau+1} * C
+        self._coef = np.zeros((K, 4, 1))
+        self._B = [np.zeros((K, w)) for w in widths]                      # flush scratch
+        self._alpha = [1.0] * 4                                           # decay factors: W = alpha V
+        self._k = 0
+        self._ready = False
+        # readout: out = A @ Y with Y the blocks' products stacked as rows of n
+        self._y_slices: dict[int, slice] = {}
+        offset = 0
+        for b in self._Y_ORDER:
+            self._y_slices[b] = slice(offset, offset + widths[b])
+            offset += widths[b]
+        # out = [A | w] @ [Y; E]: A reads the products Y (rows of n), w weights the pending e_v (E)
+        self._n_rows = offset // n
+        self._RHS = np.zeros((self._n_rows + K, n), dtype=self._dtype)
+        self._Y = self._RHS[:self._n_rows].reshape(-1)
+        self._E = self._RHS[self._n_rows:]                                # e_v of pending steps
+        self._LHS = np.zeros((4, self._n_rows + K))
+        self._A = self._LHS[:, :self._n_rows]
+        row = {key: (self._y_slices[key[1]].start + seg.start) // n for key, seg in self._segments.items()}
+        self._rows_M = slice(row[("M", 0)], row[("M", 0)] + n)
+        self._rows_C0 = slice(row[("C", 0)], row[("C", 0)] + n)
+        self._rows_C1 = slice(row[("C", 1)], row[("C", 1)] + n)
+        self._row_G = row[("G", 0)]
+        r_rows = [row[("r", b)] for b in self._Y_ORDER]
+        if r_rows != list(range(r_rows[0], r_rows[0] + 4)):  # pragma: no cover - layout invariant
+            raise InvalidInputError("internal: r rows of the readout are not adjacent")
+        self._rows_r = slice(r_rows[0], r_rows[0] + 4)
+        for view in self._P_view:
+            if not np.shares_memory(view, self._P):  # pragma: no cover - reshaping a row is a view
+                raise InvalidInputError("internal: activation buffer reshape is not a view")
+
+    def _group_tables(self, n: int, nodes: int) -> None:
+        """Quadratic forms whose exponentials are the two groups' factor tables and the centre activation."""
+        split = n // 2                                  # the larger group last: long inner loops
+        groups = (range(split), range(split, n))
+        sizes = tuple(nodes ** len(g) for g in groups)
+        self._group_sizes = sizes
+        self._n_table = sizes[0] + sizes[1] + 1
+        select = np.zeros((n * (nodes + 1), self._n_table))
+        column = 0
+        for dims in groups:
+            for index in itertools.product(range(nodes), repeat=len(dims)):
+                for d, j in zip(dims, index, strict=True):
+                    select[d * (nodes + 1) + j, column] = 1.0
+                column += 1
+        select[[d * (nodes + 1) + nodes for d in range(n)], -1] = 1.0          # centre activation
+        # log table = -sum_(d, j) select[(d, j)] (s_d x_d - o_dj)^2 with s = 1 / chi and
+        # o = midpoint / chi + unit centre (0 appended for the centre activation), per block:
+        # coefficients Q (4, 2n + 1, n_table) on the features [x, x^2, 1].
+        unit = np.append(self.blocks[0].unit_centres(), 0.0)              # (nodes + 1,)
+        inv_chi = 1.0 / np.stack([b.chi for b in self.blocks])            # (4, n)
+        offset = (np.stack([b.midpoint for b in self.blocks]) * inv_chi)[:, :, None] + unit   # (4, n, nodes+1)
+        sel = select.reshape(n, nodes + 1, -1)                            # (n, nodes + 1, n_table)
+        q = np.zeros((4, 2 * n + 1, self._n_table))
+        q[:, :n] = 2.0 * np.einsum("bd,bdj,djc->bdc", inv_chi, offset, sel)
+        q[:, n:2 * n] = -np.einsum("bd,djc->bdc", inv_chi ** 2, sel)
+        q[:, 2 * n] = -np.einsum("bdj,djc->bc", offset ** 2, sel)
+        self._quadratic = q
+
+    def reset(self) -> None:
+        """All weights back to zero, no pending update."""
+        for v in self._V:
+            v[...] = 0.0
+        self._alpha = [1.0] * 4
+        self._k = 0
+        self._ready = False
+
+    def estimate(self, theta: np.ndarray, theta_dot: np.ndarray, v_d: np.ndarray,
+                 v_d_dot: np.ndarray) -> np.ndarray:
+        """Rows ``M-hat v_d_dot, C-hat v_d, G-hat, r-hat`` (N·m), shape (4, n), with the current weights.
+
+        Inputs (each (n,), arrays or sequences): rad, rad/s, rad/s, rad/s^2.
+        """
+        k, n = self._k, self.n
+        x = self._x
+        x[0], x[1], x[2], x[3] = theta, theta_dot, v_d, v_d_dot
+        np.multiply(x, x, out=self._x2)
+        table = np.exp(np.matmul(self._features, self._quadratic, out=self._table), out=self._table)[:, 0]
+        g0, g1, g2, g3 = table[:, -1].tolist()                     # centre activations of the 4 blocks
+        n1, n2 = self._group_sizes
+        t = table if self._dtype == table.dtype else table.astype(self._dtype)
+        # separable activations (eq. 28): outer product of the two group tables
+        np.multiply(t[:, :n1, None], t[:, None, n1:n1 + n2], out=self._P_view[k])
+        P = self._P[k]
+        y = self._Y
+        V = self._V
+        for b, rows in self._y_slices.items():
+            np.matmul(P[b], V[b], out=y[rows])
+        # readout: the rows of A pick and weight the products (alpha: decay factors)
+        aM, aC, aG, ar = self._alpha
+        A = self._A
+        np.multiply(x[3], aM, out=A[0, self._rows_M])
+        np.multiply(x[2], aC * g1, out=A[1, self._rows_C0])
+        np.multiply(x[2], aC * g0, out=A[1, self._rows_C1])
+        A[2, self._row_G] = aG
+        g23, g01 = g2 * g3, g0 * g1
+        c_r = (g1 * g23, g0 * g23, g01 * g3, g01 * g2)               # r's sub-grid coefficients
+        A[3, self._rows_r] = (ar * c_r[0], ar * c_r[2], ar * c_r[3], ar * c_r[1])   # blocks 0, 2, 3, 1
+        c = self._C[k]
+        c[1, :2] = g1, g0
+        c[3] = c_r
+        Z = self._Z
+        Z[0:4, k, :n1] = table[:, :n1]
+        Z[4:8, k, :n2] = table[:, n1:n1 + n2]
+        Z[8, k, :n], Z[9, k, :n] = x[3], x[2]
+        m = self._n_rows
+        if k:
+            # pending rank-1 updates: W_t^T phi_t gains -alpha_t sum_tau coef_tau (phi_tau . phi_t) e_tau with
+            # phi_tau . phi_t = (u_tau . u_t) sum_b c_tau[b] c_t[b] (T1_tau . T1_t)(T2_tau . T2_t)
+            dots = np.matmul(Z[:, :k], Z[:, k, :, None])[:, :, 0]     # (12, k)
+            kb = dots[0:4] * dots[4:8]                                 # (4 blocks, k) P_tau . P_t
+            # w[net, tau] = alpha_net (u_tau . u_t) sum_b R_tau[net, b] c_t[net, b] kb[b, tau]
+            np.einsum("tnb,nb,bt,nt,n->nt", self._R[:k], c, kb, dots[8:12], np.array(self._alpha),
+                      out=self._LHS[:, m:m + k])
+        out = self._LHS[:, :m + k] @ self._RHS[:m + k]
+        self._ready = True
+        return out
+
+    def update(self, e_v: np.ndarray) -> None:
+        """Eq. (48) with the inputs of the last :meth:`estimate` and the velocity error ``e_v`` (rad/s)."""
+        if not self._ready:
+            raise InvalidInputError("call estimate() before update()")
+        k = self._k
+        self._E[k] = e_v
+        alpha = self._alpha = [a * b for a, b in zip(self._alpha, self._beta, strict=True)]
+        coef = self._coef[k]
+        coef[:, 0] = [-g / a for g, a in zip(self._step_gain, alpha, strict=True)]
+        np.multiply(coef, self._C[k], out=self._R[k])
+        self._k = k + 1
+        self._ready = False
+        if self._k == self._K:
+            self.flush()
+
+    def _coefficients(self, name: str, b: int, out: np.ndarray | None = None) -> np.ndarray:
+        """Rows of the pending updates of one (network, block) segment, shape (k, cols) float64."""
+        k, n = self._k, self.n
+        net = NETWORKS.index(name)
+        E = self._E[:k].astype(float)
+        if name == "M":
+            rows = (self._Z[8, :k, :n, None] * E[:, None, :]).reshape(k, n * n)     # v_d_dot kron e_v
+        elif name == "C":
+            rows = (self._Z[9, :k, :n, None] * E[:, None, :]).reshape(k, n * n)     # v_d kron e_v
+        else:
+            rows = E
+        return np.multiply(self._R[:k, net, b, None], rows, out=out)
+
+    def flush(self) -> None:
+        """Add the pending rank-1 updates to the stored weights (one matrix product per block)."""
+        k = self._k
+        if k == 0:
+            return
+        for (name, b), seg in self._segments.items():
+            self._coefficients(name, b, out=self._B[b][:k, seg])
+        for b, V in enumerate(self._V):
+            # V^T <- V^T + B^T P  (B holds the negative coefficients; in place: V^T is Fortran-ordered)
+            coefficients = self._B[b][:k].astype(self._dtype)
+            self._gemm(1.0, coefficients.T, self._P[:k, b].T, beta=1.0, c=V.T, overwrite_c=True, trans_b=True)
+        self._k = 0
+        for net, alpha in enumerate(self._alpha):
+            if alpha < 1e-6:                                            # renormalise: W = alpha V
+                name = NETWORKS[net]
+                for b in NETWORK_BLOCKS[name]:
+                    self._V[b][:, self._segments[(name, b)]] *= alpha
+                self._alpha[net] = 1.0
+
+    def weights(self, network: str) -> np.ndarray:
+        """Weights of one network, shape ``(n_nodes, n_multipliers, n)`` (float64 copy).
+
+        Includes the pending updates without flushing them, so reading the weights never
+        changes the arithmetic of later steps.
+        """
+        net, k = NETWORKS.index(network), self._k
+        p = self.n if MATRIX_NETWORKS[network] else 1
+        parts = []
+        for b in NETWORK_BLOCKS[network]:
+            part = self._V[b][:, self._segments[(network, b)]].astype(float)
+            if k:
+                part += self._P[:k, b].T.astype(float) @ self._coefficients(network, b)
+            parts.append(part.reshape(-1, p, self.n))
+        return self._alpha[net] * np.concatenate(parts)
