@@ -232,6 +232,7 @@ class BaxterEnv(gym.Env):
             height, width = self.render_size
             self._renderer = mujoco.Renderer(self.model, height=height, width=width)
         self._renderer.update_scene(self.data, camera=self.task.camera)
+        self.task.decorate_scene(self._renderer.scene)
         return self._renderer.render().copy()
 
     def close(self) -> None:

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import mujoco
-import numpy as np
-
 from .base import BaxterEnv
 from .tasks.draw import DRAW_DURATION, DrawTask
 
@@ -35,14 +32,3 @@ class BaxterDrawEnv(BaxterEnv):
                  stray_weight: float = 5.0, camera: str = "overview", **kwargs) -> None:
         super().__init__(DrawTask(duration, coverage_weight=coverage_weight, stray_weight=stray_weight,
                                   camera=camera), **kwargs)
-
-    def render(self) -> np.ndarray | None:
-        """An (H, W, 3) uint8 frame with the ink trace drawn on the paper (``rgb_array`` mode)."""
-        if self.render_mode != "rgb_array":
-            return None
-        if self._renderer is None:
-            height, width = self.render_size
-            self._renderer = mujoco.Renderer(self.model, height=height, width=width)
-        self._renderer.update_scene(self.data, camera=self.task.camera)
-        self.task.draw_ink(self._renderer.scene)
-        return self._renderer.render().copy()

@@ -119,6 +119,9 @@ class Task:
         """The ``task`` observation entry; default: the tool point position (m, base frame)."""
         return physics.data.site_xpos[physics.handles.tool_site_id].copy()
 
+    def decorate_scene(self, scene: mujoco.MjvScene) -> None:
+        """Add visual-only geoms to a rendered scene (e.g. the ink trace); default: nothing."""
+
     def after_step(self, physics: BaxterPhysics, time: float) -> None:
         """Called after every physics step (e.g. to record an ink trace)."""
 

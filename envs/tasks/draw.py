@@ -500,7 +500,7 @@ class DrawTask(Task):
                 "ink_strokes": int(starts.sum()), "max_depth": self._max_depth}
 
     # -- rendering -----------------------------------------------------------------------------
-    def draw_ink(self, scene: mujoco.MjvScene, width: float = 0.0012, max_segments: int = 1500) -> None:
+    def decorate_scene(self, scene: mujoco.MjvScene, width: float = 0.0012, max_segments: int = 1500) -> None:
         """Add the ink trace to a rendering scene as thin blue capsules on the paper."""
         ink = self.ink
         if len(ink) < 2:
