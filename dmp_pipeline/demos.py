@@ -60,6 +60,13 @@ def _check_savgol(window: int, order: int) -> tuple[int, int]:
     return int(window), int(order)
 
 
+def _demo_list(positions) -> list:
+    """Demonstrations as a list: a (n, T, n_dof) array is n demos, a 2-D array is one demo."""
+    if isinstance(positions, np.ndarray) and positions.dtype != object:
+        return list(positions) if positions.ndim == 3 else [positions]
+    return list(positions)
+
+
 def _uniform(t: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(t, q)`` on a uniform grid (resampling linearly if needed)."""
     steps = np.diff(t)
@@ -106,9 +113,7 @@ class DemoSet:
         savgol_order: int = 3,
     ) -> None:
         self.savgol_window, self.savgol_order = _check_savgol(savgol_window, savgol_order)
-        if isinstance(positions, np.ndarray) and positions.dtype != object:
-            positions = list(positions) if positions.ndim == 3 else [positions]
-        positions = list(positions)
+        positions = _demo_list(positions)
         times = list(times)
         if len(positions) == 0:
             raise InvalidInputError("empty demonstration set: at least one demonstration is needed")
@@ -180,9 +185,7 @@ class DemoSet:
         Give either ``dt`` (s, the common sample interval; times start at 0) or
         ``times`` (one array of shape (T_i,) per demo), not both.
         """
-        if isinstance(positions, np.ndarray) and positions.dtype != object:
-            positions = list(positions) if positions.ndim == 3 else [positions]
-        positions = list(positions)
+        positions = _demo_list(positions)
         if (dt is None) == (times is None):
             raise InvalidInputError("give exactly one of dt (s) or times (one array per demo)")
         if dt is not None:

@@ -28,23 +28,9 @@ def gmr(xi: np.ndarray, weights: np.ndarray, means: np.ndarray,
     mean, variance : arrays of shape (T,)
         ``E[f | xi]`` of eqs. (23)-(24) and ``Var[f | xi]``.
     """
-    xi = np.asarray(xi, dtype=float).ravel()
-    s_xx = covariances[:, 0, 0]
-    s_fx = covariances[:, 1, 0]
-    s_ff = covariances[:, 1, 1]
-    gain = s_fx / s_xx
-    sigma2 = s_ff - gain * s_fx                                   # eq. (19)
-    dx = xi[None, :] - means[:, 0][:, None]                       # (K, T)
-    eta = means[:, 1][:, None] + gain[:, None] * dx               # eq. (18)
-    log_beta = (np.log(weights)[:, None] - 0.5 * (_LOG_2PI + np.log(s_xx))[:, None]
-                - 0.5 * dx * dx / s_xx[:, None])                  # eq. (20), log domain
-    log_beta -= log_beta.max(axis=0)
-    beta = np.exp(log_beta)
-    beta /= beta.sum(axis=0)                                      # eq. (22)
-    mean = np.sum(beta * eta, axis=0)                             # eqs. (23)-(24)
-    second = np.sum(beta * (sigma2[:, None] + eta * eta), axis=0)
-    variance = np.maximum(second - mean * mean, 0.0)
-    return mean, variance
+    mean, variance = gmr_batch(xi, np.asarray(weights, float)[None], np.asarray(means, float)[None],
+                               np.asarray(covariances, float)[None])
+    return mean[:, 0], variance[:, 0]
 
 
 def gmr_batch(xi: np.ndarray, weights: np.ndarray, means: np.ndarray,

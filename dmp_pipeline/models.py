@@ -15,8 +15,10 @@ Shared behaviour (:class:`DMPModel`):
   amplitude A = theta_T - theta_1. A DOF is put under *unit scaling* when, for
   any demonstration, |A| < ``amplitude_threshold`` + ``amplitude_ratio`` * E
   (E = max_t |theta_t - theta_1|, the demo's excursion; defaults 1e-3 in the
-  DOF's unit, i.e. 1 mrad for joints, and 0.2), or when the demonstrations'
-  amplitudes have opposite signs. Under unit scaling A is replaced by 1 in both
+  DOF's unit, i.e. 1 mrad for joints, and 0.2: a demo whose net motion is
+  under a fifth of how far it travels, like the LASA Sine's y (net 1-2.6 mm,
+  excursion 16 mm), gives forcing targets that are mostly amplified detail),
+  or when the demonstrations' amplitudes have opposite signs. Under unit scaling A is replaced by 1 in both
   eq. (5) and eq. (4): the forcing term is learned in absolute units and the
   demonstrated motion of that DOF is reproduced as it was (a held joint stays
   held, a joint that returns near its start keeps its excursion) instead of
@@ -48,7 +50,7 @@ from ._npz import load_npz_checked, require_keys, save_npz_atomic
 from .demos import DemoSet
 from .dmp import DMPParameters, forcing_targets, integrate, phase
 from .errors import InvalidInputError, NotFittedError
-from .gmm import fit_gmm, fit_gmm_bic
+from .gmm import bic_score, fit_gmm, fit_gmm_bic
 from .gmr import gmr_batch, gmr_mean_batch
 from .trajectory import Trajectory
 
@@ -384,7 +386,6 @@ class GMMDMP(DMPModel):
                 self.bic_[dof, :scores.size] = scores
             else:
                 mixture = fit_gmm(data, self.n_components, rng=int(seeds[dof]), **options)
-                from .gmm import bic_score
                 self.bic_[dof, self.n_components - 1] = bic_score(
                     mixture.log_likelihood, self.n_components, data.shape[0])
             self.weights_.append(mixture.weights)
@@ -455,7 +456,8 @@ class LWRDMP(DMPModel):
     ``n_basis`` normalised Gaussian basis functions of the phase with centres
     c_i = exp(-alpha1 * i / (n_basis - 1)) (evenly spaced in time) and widths
     h_i = ``width`` / (c_{i+1} - c_i)^2 (the last reuses the previous spacing),
-    so neighbouring bases cross near exp(-width / 4). Each weight gamma_i is the
+    so neighbouring bases cross near exp(-width / 4) (default 2: ~0.6, enough
+    overlap for a smooth f without blurring 50 bases into each other). Each weight gamma_i is the
     locally weighted least-squares constant, gamma_i = sum_t psi_i f_t / sum_t
     psi_i, over the pooled data of all demonstrations given (the paper fits one
     demonstration per model).

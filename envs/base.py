@@ -45,8 +45,6 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from dmp_pipeline import Trajectory
-
 from .reference import JointReference, ReferenceError
 from .robot import BaxterConfig, BaxterPhysics, build_spec, compile_model
 from .tasks.base import Task
@@ -152,10 +150,10 @@ class BaxterEnv(gym.Env):
                 or not np.isfinite(mass) or mass < 0:
             raise OptionError(f"option 'payload_mass' must be a number of kg >= 0, got {mass!r}")
         self.physics.set_payload_mass(float(mass))
-        reference = options.get("reference", self._default_reference)
         try:
-            self.reference = JointReference.from_option(
-                reference, self.control_dt, self.task.episode_duration(reference), 7)
+            trajectory = JointReference.parse_option(options.get("reference", self._default_reference))
+            self.reference = JointReference.from_trajectory(
+                trajectory, self.control_dt, trajectory.duration + self.task.settle_time, 7)
         except ReferenceError as exc:
             raise OptionError(f"option 'reference': {exc}") from None
         if "initial_qpos" in options:
@@ -247,11 +245,3 @@ def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
     if indices.size and np.array_equal(indices, np.arange(indices[0], indices[0] + indices.size)):
         return slice(int(indices[0]), int(indices[0]) + indices.size)
     return indices
-
-
-def as_trajectory(value: Trajectory | JointReference) -> Trajectory:
-    """A :class:`Trajectory` view of a :class:`JointReference` (for logging and metrics)."""
-    if isinstance(value, Trajectory):
-        return value
-    t = np.arange(value.q.shape[0]) * value.control_dt
-    return Trajectory(t, value.q, value.qd, value.qdd)

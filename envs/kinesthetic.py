@@ -46,6 +46,9 @@ class HandGains:
 
     ``joint_k`` N·m/rad and ``joint_d`` N·m·s/rad per joint (joint mode);
     ``force_k`` N/m, ``force_d`` N·s/m, ``torque_k`` N·m/rad, ``torque_d`` N·m·s/rad (cartesian mode).
+    Defaults: a firm but compliant human grip — the recorded motion lags the plan
+    by a few mrad / mm (measured: ~0.3 mrad at rest, ~1e-4 m after a 0.1 m pull),
+    stiffness scaled down towards the light wrist so the 1 ms step stays stable.
     """
 
     joint_k: tuple[float, ...] = (300.0, 300.0, 200.0, 200.0, 60.0, 60.0, 30.0)

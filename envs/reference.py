@@ -80,26 +80,25 @@ class JointReference:
         return cls(resample(trajectory.q, True), resample(trajectory.qd, False),
                    resample(trajectory.qdd, False), float(control_dt))
 
-    @classmethod
-    def from_option(cls, value: object, control_dt: float, duration: float,
-                    n_joints: int) -> JointReference:
-        """Build from a reset option: a ``Trajectory``, a dict or a tuple of (t, q, qd, qdd)."""
+    @staticmethod
+    def parse_option(value: object) -> Trajectory:
+        """The ``reference`` reset option as a :class:`Trajectory`.
+
+        Accepts a ``Trajectory``, a dict with keys t, q, qd, qdd, or a tuple (t, q, qd, qdd).
+        """
         if isinstance(value, Trajectory):
-            trajectory = value
+            return value
+        if isinstance(value, dict):
+            missing = [k for k in ("t", "q", "qd", "qdd") if k not in value]
+            if missing:
+                raise ReferenceError(f"reference dict lacks {', '.join(missing)}")
+            parts = (value["t"], value["q"], value["qd"], value["qdd"])
+        elif isinstance(value, (tuple, list)) and len(value) == 4:
+            parts = tuple(value)
         else:
-            if isinstance(value, dict):
-                missing = [k for k in ("t", "q", "qd", "qdd") if k not in value]
-                if missing:
-                    raise ReferenceError(f"reference dict lacks {', '.join(missing)}")
-                parts = (value["t"], value["q"], value["qd"], value["qdd"])
-            elif isinstance(value, (tuple, list)) and len(value) == 4:
-                parts = tuple(value)
-            else:
-                raise ReferenceError(
-                    "reference must be a Trajectory, a dict with t, q, qd, qdd, "
-                    "or a tuple (t, q, qd, qdd)")
-            try:
-                trajectory = Trajectory(*(np.asarray(p, dtype=float) for p in parts))
-            except (TypeError, ValueError) as exc:
-                raise ReferenceError(f"invalid reference: {exc}") from None
-        return cls.from_trajectory(trajectory, control_dt, duration, n_joints)
+            raise ReferenceError(
+                "reference must be a Trajectory, a dict with t, q, qd, qdd, or a tuple (t, q, qd, qdd)")
+        try:
+            return Trajectory(*(np.asarray(p, dtype=float) for p in parts))
+        except (TypeError, ValueError) as exc:
+            raise ReferenceError(f"invalid reference: {exc}") from None

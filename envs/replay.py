@@ -18,6 +18,9 @@ import numpy as np
 
 from .robot import BaxterPhysics
 
+# Stiff enough that replayed demonstrations stay within ~15 mrad (measured on the pouring
+# demos), scaled down towards the light wrist (w0..w2 effort limit 15 N·m, link inertia
+# ~10x smaller) so the 1 ms Euler-like step stays well damped.
 DEFAULT_KP = (400.0, 400.0, 300.0, 300.0, 80.0, 80.0, 40.0)   # N·m/rad
 DEFAULT_KD = (40.0, 40.0, 30.0, 30.0, 6.0, 6.0, 3.0)          # N·m·s/rad
 
@@ -37,7 +40,6 @@ class ReplayController:
         self.physics = physics
         self.kp = np.asarray(kp, dtype=float)
         self.kd = np.asarray(kd, dtype=float)
-        self._scratch = mujoco.MjData(physics.model)
         self._mass = np.zeros((physics.model.nv, physics.model.nv))
         self._dof = physics.handles.dof_adr
 

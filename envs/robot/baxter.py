@@ -365,28 +365,24 @@ def _add_gripper(hand: mujoco.MjsBody, gravcomp: float) -> None:
     finger_half = np.array([0.008, 0.004, 0.05])  # one narrow finger, m
     tip_half = np.array([0.008, 0.004, 0.0125])
     for side, sign in (("l", 1.0), ("r", -1.0)):
-        finger = base.add_body(name=f"l_gripper_{side}_finger",
-                               pos=(0, sign * 0.035, half[2] + finger_half[2]))
-        finger.mass = FINGER_MASS
-        finger.ipos = (0, 0, 0)
-        finger.inertia = FINGER_MASS / 3.0 * np.array(
-            [finger_half[1]**2 + finger_half[2]**2, finger_half[0]**2 + finger_half[2]**2,
-             finger_half[0]**2 + finger_half[1]**2])
-        finger.explicitinertial = True
-        finger.gravcomp = gravcomp
-        _robot_geom(finger, name=f"l_gripper_{side}_finger", type=mujoco.mjtGeom.mjGEOM_BOX,
-                    size=finger_half, rgba=_RGBA_DARK)
-        tip = finger.add_body(name=f"l_gripper_{side}_finger_tip",
-                              pos=(0, 0, finger_half[2] + tip_half[2]))
-        tip.mass = FINGER_TIP_MASS
-        tip.ipos = (0, 0, 0)
-        tip.inertia = FINGER_TIP_MASS / 3.0 * np.array(
-            [tip_half[1]**2 + tip_half[2]**2, tip_half[0]**2 + tip_half[2]**2,
-             tip_half[0]**2 + tip_half[1]**2])
-        tip.explicitinertial = True
-        tip.gravcomp = gravcomp
-        _robot_geom(tip, name=f"l_gripper_{side}_finger_tip", type=mujoco.mjtGeom.mjGEOM_BOX,
-                    size=tip_half, rgba=_RGBA_DARK)
+        finger = _add_box_body(base, f"l_gripper_{side}_finger", (0, sign * 0.035, half[2] + finger_half[2]),
+                               finger_half, FINGER_MASS, gravcomp)
+        _add_box_body(finger, f"l_gripper_{side}_finger_tip", (0, 0, finger_half[2] + tip_half[2]),
+                      tip_half, FINGER_TIP_MASS, gravcomp)
+
+
+def _add_box_body(parent: mujoco.MjsBody, name: str, pos: tuple[float, float, float],
+                  half: np.ndarray, mass: float, gravcomp: float) -> mujoco.MjsBody:
+    """A child body holding one solid box (half sizes ``half``, m) of ``mass`` kg at its origin."""
+    body = parent.add_body(name=name, pos=pos)
+    body.mass = mass
+    body.ipos = (0, 0, 0)
+    body.inertia = mass / 3.0 * np.array([half[1]**2 + half[2]**2, half[0]**2 + half[2]**2,
+                                          half[0]**2 + half[1]**2])
+    body.explicitinertial = True
+    body.gravcomp = gravcomp
+    _robot_geom(body, name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=half, rgba=_RGBA_DARK)
+    return body
 
 
 def build_spec(config: BaxterConfig | None = None) -> mujoco.MjSpec:

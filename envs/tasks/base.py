@@ -95,18 +95,6 @@ class Task:
         """The reference used when ``reset`` gets none."""
         raise NotImplementedError
 
-    def episode_duration(self, reference: object) -> float:
-        """Episode length in s for a given reference: its duration plus ``settle_time``."""
-        if isinstance(reference, Trajectory):
-            duration = reference.duration
-        elif isinstance(reference, dict) and "t" in reference:
-            duration = float(np.ptp(np.asarray(reference["t"], dtype=float)))
-        elif isinstance(reference, (tuple, list)) and len(reference) == 4:
-            duration = float(np.ptp(np.asarray(reference[0], dtype=float)))
-        else:
-            duration = 0.0
-        return duration + self.settle_time
-
     def initialize_episode(self, physics: BaxterPhysics, rng: np.random.Generator,
                            options: dict[str, Any]) -> None:
         """Set the task's initial state (after the arm's state is set, before ``mj_forward``)."""

@@ -7,7 +7,8 @@ kinematics solved every 10 ms (warm-started along the path) and interpolated by 
 cubic spline, which also gives the reference velocity and acceleration.
 
 Task observation: the tool point position (3,) in m, base frame.
-Reward: ``-sum((q - q_ref)^2)`` (rad^2), one term ``tracking``.
+Reward: 0 (an evaluation task: metrics come from the tracking error, see
+:func:`dmp_pipeline.control.evaluate_tracking`).
 """
 
 from __future__ import annotations
@@ -79,6 +80,3 @@ class TrackTask(Task):
 
     def default_reference(self, physics: BaxterPhysics) -> Trajectory:
         return circle_reference(physics.model, self.duration)
-
-    def reward(self, physics: BaxterPhysics) -> tuple[float, dict[str, float]]:
-        return 0.0, {}
