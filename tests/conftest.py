@@ -87,3 +87,48 @@ def write_recorder_csv(tmp_path):
         return path
 
     return write
+
+
+def build_small_run_dir(directory: Path) -> Path:
+    """A small but real run directory (the layout of :mod:`cli.artifacts`), made with the
+    library directly: 3 synthetic 7-DOF demos, a GMM-DMP, its reproduction and a retargeted
+    rollout, and two 1.2 s closed-loop runs on ``BaxterTrack-v0`` (rbfnn and no-nn) with
+    scene samples every 50 ms. Task ``circle``."""
+    from cli import artifacts
+    from dmp_pipeline.control import evaluate_tracking
+
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / artifacts.TRAJECTORIES).mkdir(exist_ok=True)
+    (directory / artifacts.TRACKING).mkdir(exist_ok=True)
+    demos = synthetic_demos(3, 7, 200, seed=2)
+    demos.save(directory / artifacts.DEMOS)
+    model = GMMDMP(max_components=4).fit(demos)
+    model.save(directory / artifacts.MODEL)
+    trajectories = {"reproduction": model.rollout(),
+                    "retarget-goal": model.rollout(goal=model.goal_ + 0.1)}
+    tracking = {}
+    for name, trajectory in trajectories.items():
+        trajectory.save(directory / artifacts.TRAJECTORIES / f"{name}.npz")
+    cases = {}
+    for controller in ("rbfnn", "no-nn"):
+        result = evaluate_tracking("BaxterTrack-v0", controller, duration=1.2, seed=0,
+                                   env_options={"payload_mass": 0.94}, transient=0.6, scene_every=0.05)
+        artifacts.save_tracking(directory / artifacts.TRACKING / f"{controller}.npz", result)
+        tracking[controller] = f"{artifacts.TRACKING}/{controller}.npz"
+        cases[controller] = artifacts.tracking_summary(result)
+    manifest = {
+        "format": artifacts.RUN_FORMAT, "version": 1, "status": "complete",
+        "scenario": {"name": "tiny", "task": "circle"},
+        "artifacts": {"demos": artifacts.DEMOS, "model": artifacts.MODEL,
+                      "trajectories": {name: f"{artifacts.TRAJECTORIES}/{name}.npz" for name in trajectories},
+                      "tracking": tracking, "recording": artifacts.RECORDING},
+    }
+    artifacts.write_json_atomic(directory / artifacts.MANIFEST, manifest)
+    artifacts.write_json_atomic(directory / artifacts.METRICS, {"cases": cases, "checks": [], "passed": True})
+    return directory
+
+
+@pytest.fixture(scope="session")
+def small_run_dir(tmp_path_factory) -> Path:
+    """A read-only small run directory (see :func:`build_small_run_dir`)."""
+    return build_small_run_dir(tmp_path_factory.mktemp("run") / "tiny-20260101-000000")

@@ -52,6 +52,13 @@ key                                unit       meaning
 ``tau``                            N·m        commanded torque
 ``compensation``                   N·m        NN part M-hat v_d_dot + C-hat v_d + G-hat + r-hat (Fig. 8a)
 ``w_g_column_norms``               -          column norms of W_G over time (Fig. 8b)
+``tool_pos``                       m          tool point (site ``tool``), base frame, (T, 3)
+``scene_t``                        s          times of the scene samples (every ``scene_every``)
+``body_pos``, ``body_quat``        m, -       every body's position (S, nbody, 3) and orientation
+                                              (S, nbody, 4, w x y z) at ``scene_t`` (empty
+                                              without ``scene_every``)
+``task_info``                      -          the task's end-of-episode info (e.g. ``poured``,
+                                              ``ink_error``, ``ink``), read after the last step
 ================================== ========== ===============================================
 
 Plus ``controller``, ``env_id``, ``seed``, ``payload_mass`` (kg), ``duration`` (s), ``dt`` (s),
@@ -62,7 +69,7 @@ from __future__ import annotations
 
 import inspect
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -91,7 +98,9 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
                       seed: int = 0, env_options: Mapping[str, Any] | None = None, *, transient: float = 4.0,
                       band: float | None = None, record_every: float = 0.01,
                       env_kwargs: Mapping[str, Any] | None = None,
-                      controller_kwargs: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                      controller_kwargs: Mapping[str, Any] | None = None,
+                      scene_every: float | None = None,
+                      progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
     """Run one closed-loop episode and measure the tracking.
 
     Parameters
@@ -116,6 +125,10 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
         Spacing of the recorded series in s.
     env_kwargs, controller_kwargs : dict, optional
         Extra ``gym.make`` and controller constructor arguments.
+    scene_every : float, optional
+        Also record every body's pose every this many s (for a 3-D replay of the scene).
+    progress : callable, optional
+        Called as ``progress(steps_done, n_steps)`` every recorded sample (progress bars).
 
     Returns
     -------
@@ -147,9 +160,12 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
         errors = np.full((n_steps + 1, n), np.nan)
         torques = np.full((n_steps, n), np.nan)
         saturated = np.zeros((n_steps, n), dtype=bool)
-        series: dict[str, list] = {k: [] for k in ("t", "q", "q_ref", "tau", "compensation", "w_g_column_norms")}
+        series: dict[str, list] = {k: [] for k in ("t", "q", "q_ref", "tau", "compensation", "w_g_column_norms",
+                                                   "tool_pos", "scene_t", "body_pos", "body_quat")}
         dof = unwrapped.handles.dof_adr
         data = unwrapped.data
+        physics = unwrapped.physics
+        scene_stride = max(1, int(round(scene_every / dt))) if scene_every else 0
         done = n_steps
         start = time.perf_counter()
         for k in range(n_steps):
@@ -161,12 +177,19 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
                 series["q"].append(obs["qpos"])
                 series["q_ref"].append(obs["q_ref"])
                 series["tau"].append(np.array(tau, dtype=float))
+                series["tool_pos"].append(physics.tool_position())
+                if progress is not None:
+                    progress(k, n_steps)
                 if adaptive:
                     series["compensation"].append(ctrl.last_.compensation.sum(axis=0))
                     series["w_g_column_norms"].append(ctrl.weight_column_norms("G"))
                 else:
                     series["compensation"].append(np.full(n, np.nan))
                     series["w_g_column_norms"].append(np.full(n, np.nan))
+            if scene_stride and k % scene_stride == 0:
+                series["scene_t"].append(k * dt)
+                series["body_pos"].append(data.xpos.copy())
+                series["body_quat"].append(data.xquat.copy())
             obs, _, terminated, truncated, _ = env.step(tau)
             saturated[k] = np.abs(data.qfrc_actuator[dof]) >= limits * (1 - 1e-9)
             if terminated or truncated:
@@ -179,6 +202,9 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
         if counts is None:                       # a foreign controller: count commands at the limit
             counts = np.count_nonzero(np.abs(torques) >= limits, axis=0)
         clipped_share = np.asarray(counts, dtype=float) / max(done, 1)
+        task_info = dict(unwrapped.task.info(physics))
+        if progress is not None:
+            progress(n_steps, n_steps)
         payload = float(unwrapped.physics.payload_mass) if hasattr(unwrapped, "physics") else float("nan")
         final_norms = ctrl.weight_column_norms("G") if adaptive else np.full(n, np.nan)
     finally:
@@ -194,6 +220,10 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
     band = envelope.delta_inf if band is None else float(band)
     max_after = np.abs(errors[after]).max(axis=0) if after.any() else np.full(n, np.nan)
     series_arrays = {key: np.array(value) for key, value in series.items()}
+    if not series["scene_t"]:
+        nbody = unwrapped.model.nbody
+        series_arrays["body_pos"] = np.zeros((0, nbody, 3))
+        series_arrays["body_quat"] = np.zeros((0, nbody, 4))
     t_series = series_arrays["t"]
     return {
         "controller": name, "env_id": env_id, "seed": seed, "payload_mass": payload,
@@ -220,4 +250,7 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
         "delta": envelope.delta(t_series),
         "tau": series_arrays["tau"], "compensation": series_arrays["compensation"],
         "w_g_column_norms": series_arrays["w_g_column_norms"],
+        "tool_pos": series_arrays["tool_pos"], "scene_t": series_arrays["scene_t"],
+        "body_pos": series_arrays["body_pos"], "body_quat": series_arrays["body_quat"],
+        "task_info": task_info,
     }
