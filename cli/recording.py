@@ -1,0 +1,924 @@
+"""The rerun recording of a command: what is logged where, on which timeline, in which colour.
+
+:class:`RunRecording` wraps one explicit :class:`rerun.RecordingStream` (never the global one, so
+several recordings can live in one process). It writes an ``.rrd`` file (``--rerun FILE.rrd``;
+``run.rrd`` in a run directory) and/or streams to a viewer (``--spawn``)::
+
+    with RunRecording("runs/x/run.rrd", spawn=False, recording_name="x") as rec:
+        rec.log_demos(demos)
+        rec.log_model(model, demos)
+        rec.log_trajectory("reproduction", model.rollout())
+        rec.log_tracking("rbfnn", series)
+        rec.log_scene("rbfnn", env.unwrapped.model, series)
+        rec.log_text("summary", table)
+    # close(): default blueprint, flush, atomic rename of the temporary file onto run.rrd
+
+The file is written to a hidden temporary file next to its destination
+(``.<name>.<random>.tmp``) and renamed into place by :meth:`RunRecording.close`; on an
+exception inside the ``with`` block (or if the object is dropped without ``close``) the
+temporary file is deleted, so an interrupted command never leaves a half-written ``.rrd``.
+Without a path and without ``spawn`` the recording is a no-op: every ``log_*`` returns at once.
+``spawn=True`` starts a viewer only where one can open a window (on Linux: ``DISPLAY`` or
+``WAYLAND_DISPLAY`` set); otherwise, or if the viewer does not start, it prints a one-line
+warning on stderr and goes on without it.
+
+Timelines
+---------
+* ``time`` (duration, s): demonstrations (from each demo's first sample), trajectories (from
+  0), tracking series (the episode's time ``t``) and scene samples (``scene_t``); also the
+  (phase, f) data, at ``u * duration_`` (the model's mean demonstration duration), i.e. where
+  a default-duration rollout meets that phase.
+* ``phase`` (a duration timeline: 1 "s" on its axis = a phase of 1, resolution 1e-9): the
+  (phase, f) data of the model, on the normalised time ``u = t / tau_s = -ln(zeta_3) / alpha1``
+  in [0, 1] (the GMM-DMP's default input coordinate, ``phase_coordinate="log"``; a
+  ``"linear"`` GMM's ellipses, fitted over zeta_3, are mapped onto u).
+* static: geometry, 3-D paths (tool path, ink, task-space demonstrations and trajectories),
+  series styles, texts.
+
+Rates and cost: scalars are sent in columns (:func:`rerun.send_columns`, one call per
+entity), the scene's body poses too (``Transform3D`` columns, one call per moving body), at
+most :data:`SCENE_MAX_RATE` = 20 Hz (denser scene samples are decimated); trajectories (1 kHz
+rollouts) at most :data:`TRAJECTORY_MAX_RATE` = 250 Hz; tracking series as recorded (100 Hz
+by default). Measured for a 20 s run (2,000 tracking samples, 400 scene samples of the 43-body
+pouring scene): ``log_tracking`` + ``log_scene`` + ``close`` take ~0.1 s and write ~2.8 MB.
+
+Entity paths
+------------
+``<dof>`` is a DOF's name: ``s0 s1 e0 e1 w0 w1 w2`` for the 7 arm joints in joint space
+(:data:`envs.robot.JOINT_NAMES` without their ``left_`` prefix), ``x y z`` in task space, else
+the DemoSet's ``names`` (or ``dof<j>``). ``<joint>`` is a joint name, ``<case>`` a tracking case (e.g. ``rbfnn``,
+``no-nn``), ``<name>`` a trajectory (``reproduction``, ``retarget-...``). Names are escaped with
+:func:`rerun.escape_entity_path_part`.
+
+| entity path | archetype | timeline | content (unit) |
+|---|---|---|---|
+| `demos/<dof>/demo<i>` | Scalars | time | position of demonstration i (rad; task space: m) |
+| `demos/path` | LineStrips3D | static | task space, 3 DOF: the demonstrations' paths (m) |
+| `model/<dof>/data/demo<i>` | Scalars (points) | phase, time | forcing targets f of eq. (5), demonstration i |
+| `model/<dof>/components/<k>` | Scalars (2) | phase, time | GMM component k: 2-sigma ellipse, upper + lower half |
+| `model/<dof>/mean` | Scalars | phase, time | GMR mean of f (LWR-DMP: its forcing mean) |
+| `model/<dof>/band` | Scalars (2) | phase, time | GMR mean +2 sigma, -2 sigma (GMM-DMP only) |
+| `model/summary` | TextDocument | static | model kind, K per DOF |
+| `trajectories/<name>/q/<dof>` | Scalars | time | position (rad; task space: m) |
+| `trajectories/<name>/qd` | Scalars (n_dof) | time | velocities (rad/s; m/s) |
+| `trajectories/<name>/qdd` | Scalars (n_dof) | time | accelerations (rad/s^2; m/s^2) |
+| `trajectories/<name>/path` | LineStrips3D | static | task space, 3 DOF: the 3-D path (m) |
+| `tracking/<case>/<joint>/q` | Scalars | time | joint angle (rad) |
+| `tracking/<case>/<joint>/q_ref` | Scalars | time | reference joint angle (rad) |
+| `tracking/<case>/<joint>/error` | Scalars | time | tracking error e = q - q_ref (rad) |
+| `tracking/<case>/envelope` | Scalars (2) | time | envelope +delta(t), -delta(t) (rad) |
+| `tracking/<case>/tau` | Scalars (n) | time | commanded torque (N·m) |
+| `tracking/<case>/compensation` | Scalars (n) | time | NN compensation torque (N·m) |
+| `tracking/<case>/w_g_column_norms` | Scalars (n) | time | column norms of W-hat_G (-) |
+| `tracking/<case>/tool_pos` | Scalars (3) | time | tool point x, y, z (m, base frame) |
+| `scene/<case>/bodies/<body>` | Transform3D | time | body pose, world (= base) frame; static if it never moves |
+| `scene/<case>/bodies/<body>/<shape>` | (see below) | static | the body's geoms in the body frame |
+| `scene/<case>/tool` | Points3D | time | tool point at the scene samples (m) |
+| `scene/<case>/tool_path` | LineStrips3D | static | the whole tool path (m) |
+| `scene/<case>/ink` | LineStrips3D | static | the drawing's ink trace on the paper (m) |
+| `text/<path>` | TextDocument | static | texts: the summary table, the scenario, ... |
+
+`<shape>` is `boxes` (Boxes3D: boxes, planes as flat boxes, meshes as their bounding boxes),
+`ellipsoids` (Ellipsoids3D: ellipsoids and spheres), `capsules` (Capsules3D) or `cylinders`
+(Cylinders3D). "Scalars (k)" is one entity holding k series (named in its SeriesLines).
+
+Scene geometry: MuJoCo geoms of visual groups 0-2 with non-zero alpha, coloured by
+``geom_rgba`` (a material's colour where the geom keeps the default grey).
+
+Colours: joint j and demonstration i take colour j (i) of the tab10 palette; trajectories
+take gold, cyan, pink, green in the order they are logged; q_ref is light grey against the
+joint-coloured q; the envelope +-delta is red; the GMR mean is gold with a paler +-2 sigma
+band; GMM components are light blue.
+
+Default blueprint (:meth:`RunRecording.send_blueprint`, also sent by ``close``): the 3-D scene
+of each case on the left (tabs), on the right tabs for the demonstrations and trajectories
+(one plot per DOF), the model (one (phase, f) plot per DOF), each tracking case (per joint:
+q against q_ref, and e with +-delta; plus the NN compensation, W-hat_G column norms and
+torques) and the texts; the time panel on the ``time`` timeline.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import sys
+import tempfile
+import time
+import weakref
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from dmp_pipeline.demos import BAXTER_ARM_JOINTS
+from dmp_pipeline.dmp import forcing_targets, phase
+from dmp_pipeline.models import GMMDMP
+
+if TYPE_CHECKING:
+    import mujoco
+
+    from dmp_pipeline import DemoSet, Trajectory
+
+#: tab10, RGB 0-255: joint j / demonstration i take entry j (i) modulo 10.
+PALETTE: tuple[tuple[int, int, int], ...] = (
+    (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
+    (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207))
+#: Trajectories in the order they are logged.
+TRAJECTORY_COLORS: tuple[tuple[int, int, int], ...] = (
+    (255, 200, 0), (0, 220, 220), (255, 80, 170), (120, 230, 90))
+REFERENCE_COLOR = (200, 200, 200)
+ENVELOPE_COLOR = (230, 40, 40)
+MEAN_COLOR = (255, 200, 0)
+BAND_COLOR = (255, 230, 140)
+COMPONENT_COLOR = (120, 190, 255)
+TOOL_COLOR = (255, 140, 0)
+INK_COLOR = (20, 40, 170)
+TASK_AXES = ("x", "y", "z")
+
+#: Default viewer port of ``rerun`` (``--spawn``).
+VIEWER_PORT = 9876
+#: Scene samples are logged at most this often (Hz).
+SCENE_MAX_RATE = 20.0
+#: Trajectories (rollouts at 1 kHz) are logged at most this often (Hz).
+TRAJECTORY_MAX_RATE = 250.0
+#: Points of a GMM component's ellipse half, and of the GMR mean and band.
+_ELLIPSE_POINTS = 48
+_GMR_POINTS = 200
+#: Ink points farther apart than this start a new stroke (m).
+_INK_STROKE_GAP = 0.005
+#: Height of the ink above the paper surface, against z-fighting (m).
+_INK_LIFT = 3e-4
+#: Geoms of these MuJoCo visual groups are drawn (the viewer's default).
+_VISIBLE_GROUPS = (0, 1, 2)
+_PLANE_HALF_SIZE = 2.0                   # m, for an infinite plane
+_PLANE_HALF_THICKNESS = 5e-4             # m
+
+
+def _warn(message: str) -> None:
+    """One line on stderr."""
+    sys.stderr.write(f"baxter-lfd: warning: {message}\n")
+    sys.stderr.flush()
+
+
+def _part(name: str) -> str:
+    """``name`` as one entity-path part."""
+    return rr.escape_entity_path_part(str(name))
+
+
+def _duration(name: str, seconds: np.ndarray) -> rr.TimeColumn:
+    """A duration time column ``name`` from times in s."""
+    return rr.TimeColumn(name, duration=np.asarray(seconds, dtype=float))
+
+
+def _display_available() -> bool:
+    """Whether a viewer window can open: on Linux and other X11/Wayland systems, ``DISPLAY`` or
+    ``WAYLAND_DISPLAY`` must be set; macOS and Windows always have a display."""
+    if sys.platform in ("darwin", "win32"):
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def _port_open(port: int, timeout: float = 0.5) -> bool:
+    """Whether something listens on ``127.0.0.1:port``."""
+    try:
+        with socket.create_connection(("127.0.0.1", port), timeout=timeout):
+            return True
+    except OSError:
+        return False
+
+
+def _viewer_executable() -> str | None:
+    """The ``rerun`` executable next to this Python (the SDK's own, in a virtual environment),
+    else the one on PATH."""
+    candidate = Path(sys.executable).parent / ("rerun.exe" if os.name == "nt" else "rerun")
+    return str(candidate) if candidate.exists() else shutil.which("rerun")
+
+
+def _discard(path: str) -> None:
+    """Remove ``path`` if it exists (a temporary recording that was not closed)."""
+    try:
+        os.unlink(path)
+    except OSError:
+        pass
+
+
+def dof_keys(n_dof: int, space: str, names: Sequence[str] | None = None) -> tuple[str, ...]:
+    """Entity-path names of ``n_dof`` DOFs: the arm's joint names in joint space (7 DOF),
+    ``x y (z)`` in task space (2-3 DOF), else ``names`` or ``dof<j>``."""
+    if space == "joint" and n_dof == len(BAXTER_ARM_JOINTS):
+        return tuple(BAXTER_ARM_JOINTS)
+    if space == "task" and n_dof <= len(TASK_AXES):
+        return TASK_AXES[:n_dof]
+    if names is not None and len(names) == n_dof:
+        return tuple(str(name) for name in names)
+    return tuple(f"dof{j}" for j in range(n_dof))
+
+
+def _check_space(space: str) -> None:
+    if space not in ("joint", "task"):
+        raise ValueError(f"space must be 'joint' or 'task', got {space!r}")
+
+
+# ---------------------------------------------------------------------------------- model maths
+def ellipse_halves(mean: np.ndarray, covariance: np.ndarray, n_sigma: float = 2.0,
+                   n_points: int = _ELLIPSE_POINTS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ``n_sigma`` ellipse of a 2-D Gaussian (x, f) as two functions of x.
+
+    Returns ``x`` (n_points,) increasing (cosine-spaced, denser at the ends), and the upper and
+    lower f on the ellipse at those x, each (n_points,); they meet at both ends of x."""
+    sxx, sxf, sff = float(covariance[0, 0]), float(covariance[0, 1]), float(covariance[1, 1])
+    half_width = n_sigma * np.sqrt(sxx)
+    dx = half_width * np.cos(np.linspace(np.pi, 0.0, n_points))
+    conditional = max(sff - sxf * sxf / sxx, 0.0)
+    spread = np.sqrt(conditional * np.clip(n_sigma ** 2 - dx * dx / sxx, 0.0, None))
+    centre = mean[1] + sxf / sxx * dx
+    return mean[0] + dx, centre + spread, centre - spread
+
+
+def _to_normalised_time(model: GMMDMP, x: np.ndarray) -> np.ndarray:
+    """The GMM's input coordinate x (u or zeta_3) as normalised time u (nan where zeta_3 <= 0)."""
+    if model.phase_coordinate == "log":
+        return np.asarray(x, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(x > 0, -np.log(np.where(x > 0, x, 1.0)) / model.alpha1, np.nan)
+
+
+def forcing_data(model: Any, demos: DemoSet | None) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The (u, f) training data of eq. (5), one ``(u (T_i,), f (T_i, n_dof))`` per demo.
+
+    From the model's own ``phase_data_``/``forcing_data_``/``demo_index_`` when it was fitted in
+    this process, else recomputed from ``demos`` as :meth:`DMPModel.fit` does (a loaded model
+    does not store them); empty if neither is available or the DOFs do not match."""
+    alpha1 = float(model.alpha1)
+    if hasattr(model, "phase_data_") and hasattr(model, "demo_index_"):
+        u = -np.log(np.maximum(model.phase_data_, np.finfo(float).tiny)) / alpha1
+        return [(u[model.demo_index_ == i], model.forcing_data_[model.demo_index_ == i])
+                for i in np.unique(model.demo_index_)]
+    if demos is None:
+        return []
+    if demos.n_dof != model.n_dof_:
+        _warn(f"log_model: the demonstrations have {demos.n_dof} DOF, the model {model.n_dof_}: "
+              "no (phase, f) data logged")
+        return []
+    params = model.dmp_parameters
+    data = []
+    for kin in demos.kinematics():
+        tau = kin.duration
+        scale = np.where(model.unit_scaling_, 1.0, kin.q[-1] - kin.q[0])
+        f = forcing_targets(kin.t, kin.q, kin.qd, kin.qdd, tau, params, scale)
+        u = -np.log(phase(kin.t, tau, params.alpha1)) / params.alpha1
+        data.append((u, f))
+    return data
+
+
+# ---------------------------------------------------------------------------------- scene geometry
+def _rgba_u8(rgba: np.ndarray) -> np.ndarray:
+    """RGBA floats in [0, 1] (n, 4) as uint8."""
+    return np.clip(np.round(np.asarray(rgba) * 255.0), 0, 255).astype(np.uint8)
+
+
+def _xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
+    """MuJoCo quaternions (..., 4, w x y z) in rerun's order (x y z w)."""
+    return np.asarray(quat_wxyz)[..., [1, 2, 3, 0]]
+
+
+def _rotate(quat_wxyz: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """Rotate vectors (n, 3) by unit quaternions (n, 4, w x y z)."""
+    w = quat_wxyz[:, :1]
+    axis = quat_wxyz[:, 1:]
+    t = 2.0 * np.cross(axis, vectors)
+    return vectors + w * t + np.cross(axis, t)
+
+
+def _geom_colors(model: mujoco.MjModel, geoms: np.ndarray) -> np.ndarray:
+    """Colours (n, 4) uint8 of geoms: ``geom_rgba``, or the material's where the geom keeps the
+    default grey (0.5, 0.5, 0.5, 1)."""
+    rgba = np.array(model.geom_rgba[geoms], dtype=float)
+    matid = model.geom_matid[geoms]
+    default = np.all(np.isclose(rgba, [0.5, 0.5, 0.5, 1.0]), axis=1)
+    use_material = (matid >= 0) & default
+    if np.any(use_material):
+        rgba[use_material] = model.mat_rgba[matid[use_material]]
+    return _rgba_u8(rgba)
+
+
+def geom_archetypes(model: mujoco.MjModel, geoms: np.ndarray) -> dict[str, Any]:
+    """Rerun archetypes of the geoms ``geoms`` (indices, all of one body) in the body frame, by
+    entity name: ``boxes`` (boxes, planes as flat boxes, meshes/height fields/SDFs as their
+    bounding boxes), ``ellipsoids`` (ellipsoids, spheres), ``capsules``, ``cylinders``."""
+    import mujoco
+
+    g = mujoco.mjtGeom
+    types = model.geom_type[geoms]
+    size = np.array(model.geom_size[geoms], dtype=float)
+    pos = np.array(model.geom_pos[geoms], dtype=float)
+    quat = np.array(model.geom_quat[geoms], dtype=float)
+    colors = _geom_colors(model, geoms)
+    out: dict[str, Any] = {}
+
+    box = types == int(g.mjGEOM_BOX)
+    plane = types == int(g.mjGEOM_PLANE)
+    other = np.isin(types, [int(g.mjGEOM_MESH), int(g.mjGEOM_HFIELD), int(g.mjGEOM_SDF)])
+    half = np.where(box[:, None], size, 0.0)
+    centre = pos.copy()
+    if np.any(plane):
+        extent = np.where(size[:, :2] > 0, size[:, :2], _PLANE_HALF_SIZE)
+        half[plane] = np.column_stack([extent[plane], np.full(int(plane.sum()), _PLANE_HALF_THICKNESS)])
+        centre[plane] -= _rotate(quat[plane], np.tile([0.0, 0.0, _PLANE_HALF_THICKNESS], (int(plane.sum()), 1)))
+    if np.any(other):
+        aabb = np.array(model.geom_aabb[geoms][other], dtype=float)
+        half[other] = aabb[:, 3:]
+        centre[other] += _rotate(quat[other], aabb[:, :3])
+    boxes = box | plane | other
+    if np.any(boxes):
+        out["boxes"] = rr.Boxes3D(half_sizes=half[boxes], centers=centre[boxes], quaternions=_xyzw(quat[boxes]),
+                                  colors=colors[boxes], fill_mode="solid")
+
+    sphere = types == int(g.mjGEOM_SPHERE)
+    ellipsoid = types == int(g.mjGEOM_ELLIPSOID)
+    round_ = sphere | ellipsoid
+    if np.any(round_):
+        radii = np.where(sphere[:, None], size[:, :1], size)
+        out["ellipsoids"] = rr.Ellipsoids3D(half_sizes=radii[round_], centers=pos[round_],
+                                            quaternions=_xyzw(quat[round_]), colors=colors[round_],
+                                            fill_mode="solid")
+
+    capsule = types == int(g.mjGEOM_CAPSULE)
+    if np.any(capsule):
+        axis = np.column_stack([np.zeros((int(capsule.sum()), 2)), size[capsule, 1]])
+        out["capsules"] = rr.Capsules3D(lengths=2.0 * size[capsule, 1], radii=size[capsule, 0],
+                                        translations=pos[capsule] - _rotate(quat[capsule], axis),
+                                        quaternions=_xyzw(quat[capsule]), colors=colors[capsule],
+                                        fill_mode="solid")
+
+    cylinder = types == int(g.mjGEOM_CYLINDER)
+    if np.any(cylinder):
+        out["cylinders"] = rr.Cylinders3D(lengths=2.0 * size[cylinder, 1], radii=size[cylinder, 0],
+                                          centers=pos[cylinder], quaternions=_xyzw(quat[cylinder]),
+                                          colors=colors[cylinder], fill_mode="solid")
+    return out
+
+
+def visible_geoms_by_body(model: mujoco.MjModel) -> dict[int, np.ndarray]:
+    """Indices of the drawn geoms (visual groups 0-2, alpha > 0) of each body that has any."""
+    visible = (model.geom_rgba[:, 3] > 0) & np.isin(model.geom_group, _VISIBLE_GROUPS)
+    bodies = model.geom_bodyid
+    return {int(b): np.flatnonzero(visible & (bodies == b)) for b in np.unique(bodies[visible])}
+
+
+def _name(model: mujoco.MjModel, kind: Any, index: int, prefix: str) -> str:
+    import mujoco
+
+    return mujoco.mj_id2name(model, kind, index) or f"{prefix}{index}"
+
+
+def _rest_poses(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
+    """Body positions (nbody, 3) and orientations (nbody, 4, w x y z) at ``qpos0``."""
+    import mujoco
+
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    return data.xpos.copy(), data.xquat.copy()
+
+
+def decimation_stride(t: np.ndarray, max_rate: float) -> int:
+    """Every how many samples of times ``t`` (s) to keep so that at most ``max_rate`` Hz remain."""
+    if t.size < 2 or max_rate <= 0:
+        return 1
+    step = float(np.median(np.diff(t)))
+    return max(1, int(np.ceil((1.0 / max_rate) / step - 1e-6))) if step > 0 else 1
+
+
+def decimated_rows(t: np.ndarray, max_rate: float | None) -> np.ndarray:
+    """Indices of the samples at times ``t`` (s) kept at most ``max_rate`` Hz, always with the
+    last one (None: all)."""
+    n = np.asarray(t).size
+    if max_rate is None:
+        return np.arange(n)
+    rows = np.arange(0, n, decimation_stride(np.asarray(t, dtype=float), max_rate))
+    return rows if rows[-1] == n - 1 else np.append(rows, n - 1)
+
+
+def ink_strokes(ink: np.ndarray, z: float, gap: float = _INK_STROKE_GAP) -> list[np.ndarray]:
+    """The ink trace (n, 2) m as 3-D strokes at height ``z``: split where successive points are
+    more than ``gap`` m apart (a pen-up)."""
+    ink = np.asarray(ink, dtype=float).reshape(-1, 2)
+    if ink.shape[0] == 0:
+        return []
+    points = np.column_stack([ink, np.full(ink.shape[0], z)])
+    breaks = np.flatnonzero(np.linalg.norm(np.diff(ink, axis=0), axis=1) > gap) + 1
+    return [stroke for stroke in np.split(points, breaks) if stroke.shape[0] > 0]
+
+
+# ---------------------------------------------------------------------------------- the recording
+class RunRecording:
+    """One rerun recording of a command (see the module docstring for paths and timelines).
+
+    Parameters
+    ----------
+    path : str or PathLike, optional
+        Write an ``.rrd`` file there (atomically, on :meth:`close`).
+    spawn : bool
+        Also start (or connect to) a rerun viewer on port :data:`VIEWER_PORT`, if one can open a
+        window; otherwise warn on stderr and go on.
+    application_id : str
+        The rerun application id (the viewer keeps one blueprint per application).
+    recording_name : str, optional
+        Shown by the viewer (e.g. the run directory's name).
+
+    Attributes
+    ----------
+    path : Path or None
+        The ``.rrd`` file (it exists only after :meth:`close`).
+    log_seconds : float
+        Wall time spent in the ``log_*`` calls so far (s), for the command's report.
+    enabled : bool
+        False for a no-op recording and after :meth:`close`.
+    """
+
+    def __init__(self, path: str | os.PathLike | None = None, *, spawn: bool = False,
+                 application_id: str = "baxter-lfd", recording_name: str | None = None) -> None:
+        self.path: Path | None = Path(path) if path is not None else None
+        self._tmp: Path | None = None
+        self._finalizer: weakref.finalize | None = None
+        self._rec: rr.RecordingStream | None = None
+        self._closed = False
+        self._dirty = False
+        self._names: dict[tuple[int, str], tuple[str, ...]] = {}
+        self._demo_dofs: tuple[str, ...] = ()
+        self._trajectories: dict[str, tuple[tuple[str, ...], str]] = {}
+        self._model_dofs: tuple[str, ...] = ()
+        self._cases: dict[str, dict[str, Any]] = {}
+        self._scenes: list[str] = []
+        self._paths3d: list[str] = []
+        self._texts: list[str] = []
+        self._grpc = False
+        self.log_seconds = 0.0                      # time spent in log_* (s), for reports
+        if self.path is None and not spawn:
+            return
+        rec = rr.RecordingStream(application_id)
+        sinks: list[Any] = []
+        if self.path is not None:
+            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp",
+                                       dir=self.path.parent if str(self.path.parent) else ".")
+            os.close(fd)
+            self._tmp = Path(tmp)
+            self._finalizer = weakref.finalize(self, _discard, tmp)
+            sinks.append(rr.FileSink(tmp))
+        url = self._spawn_viewer(rec) if spawn else None
+        if url is not None:
+            sinks.append(rr.GrpcSink(url))
+        if not sinks:                                   # spawn only, and no viewer: a no-op
+            return
+        self._rec = rec
+        rec.set_sinks(*sinks)
+        if recording_name:
+            rec.send_recording_name(recording_name)
+        rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        self._grpc = url is not None
+
+    # ------------------------------------------------------------------ lifecycle
+    @property
+    def enabled(self) -> bool:
+        """False for a no-op recording and after :meth:`close`."""
+        return self._rec is not None
+
+    @staticmethod
+    def _spawn_viewer(rec: rr.RecordingStream, port: int = VIEWER_PORT) -> str | None:
+        """Start a viewer (or find one on ``port``); its gRPC URL, or None with a warning."""
+        if not _display_available():
+            _warn("no display (DISPLAY/WAYLAND_DISPLAY unset): not starting the rerun viewer; "
+                  "open the .rrd file with `rerun FILE.rrd` on a machine with a display")
+            return None
+        executable = _viewer_executable()
+        if executable is None:
+            _warn("the rerun viewer executable was not found (pip install rerun-sdk): no viewer")
+            return None
+        try:
+            rr.spawn(port=port, connect=False, executable_path=executable, hide_welcome_screen=True,
+                     recording=rec)
+        except Exception as exc:                       # any failure: go on without a viewer
+            _warn(f"could not start the rerun viewer ({str(exc).splitlines()[0] if str(exc) else exc!r})")
+            return None
+        if not _port_open(port):
+            _warn(f"the rerun viewer did not start (nothing listens on port {port}): no viewer")
+            return None
+        return f"rerun+http://127.0.0.1:{port}/proxy"
+
+    def close(self) -> None:
+        """Send the default blueprint (if anything was logged since the last one), flush, finish
+        the file and rename it onto :attr:`path`. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        rec, self._rec = self._rec, None
+        if rec is None:
+            return
+        try:
+            try:
+                if self._dirty:
+                    rec.send_blueprint(self._blueprint(), make_active=True, make_default=True)
+                try:
+                    rec.flush(timeout_sec=10.0 if self._grpc else 1e38)
+                except RuntimeError as exc:            # a viewer that went away: the file is fine
+                    _warn(f"rerun: {str(exc).splitlines()[0]}")
+            finally:
+                rec.disconnect()
+            if self._tmp is not None and self.path is not None:
+                umask = os.umask(0)
+                os.umask(umask)
+                os.chmod(self._tmp, 0o666 & ~umask)      # mkstemp's 0600 -> the usual file mode
+                os.replace(self._tmp, self.path)
+                if self._finalizer is not None:
+                    self._finalizer.detach()
+        except BaseException:
+            if self._finalizer is not None:              # no half-written file left behind
+                self._finalizer()
+            raise
+
+    def discard(self) -> None:
+        """Stop recording and delete the temporary file: no ``.rrd`` is left behind."""
+        if self._closed:
+            return
+        self._closed = True
+        rec, self._rec = self._rec, None
+        if rec is not None:
+            rec.disconnect()
+        if self._finalizer is not None:
+            self._finalizer()
+
+    def __enter__(self) -> RunRecording:
+        return self
+
+    def __exit__(self, exc_type, exc, traceback) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.discard()
+
+    def _timed(self, start: float) -> None:
+        self.log_seconds += time.perf_counter() - start
+        self._dirty = True
+
+    # ------------------------------------------------------------------ small helpers
+    def _scalars(self, entity: str, indexes: list[rr.TimeColumn], values: np.ndarray) -> None:
+        """Send a column of scalars (T,) or (T, k) to ``entity``."""
+        rr.send_columns(entity, indexes=indexes, columns=rr.Scalars.columns(scalars=np.asarray(values, float)),
+                        recording=self._rec)
+
+    def _style(self, entity: str, colors: Sequence[Sequence[int]], names: Sequence[str],
+               widths: Sequence[float] | None = None) -> None:
+        """Static line style of the series of ``entity``."""
+        self._rec.log(entity, rr.SeriesLines(colors=list(colors), names=list(names),
+                                             widths=list(widths) if widths is not None else None), static=True)
+
+    def _keys(self, n_dof: int, space: str, names: Sequence[str] | None = None) -> tuple[str, ...]:
+        """DOF names, remembered per (n_dof, space) so trajectories match the demonstrations."""
+        if names is None and (n_dof, space) in self._names:
+            return self._names[(n_dof, space)]
+        keys = dof_keys(n_dof, space, names)
+        self._names.setdefault((n_dof, space), keys)
+        return keys
+
+    # ------------------------------------------------------------------ demonstrations
+    def log_demos(self, demos: DemoSet, *, space: str = "joint") -> None:
+        """Each demonstration's positions over its own time (``demos/<dof>/demo<i>``); in task
+        space with 3 DOF also their 3-D paths (``demos/path``). ``space``: "joint" (rad) or
+        "task" (m, x y z, base frame)."""
+        _check_space(space)
+        if self._rec is None:
+            return
+        start = time.perf_counter()
+        keys = self._keys(demos.n_dof, space, demos.names)
+        for i, (t, q) in enumerate(zip(demos.times, demos.positions, strict=True)):
+            index = [_duration("time", t - t[0])]
+            color = PALETTE[i % len(PALETTE)]
+            for j, key in enumerate(keys):
+                entity = f"demos/{_part(key)}/demo{i}"
+                self._scalars(entity, index, q[:, j])
+                self._style(entity, [color], [f"demo {i}"])
+        if space == "task" and demos.n_dof == 3:
+            self._rec.log("demos/path", rr.LineStrips3D(
+                demos.positions, radii=0.002, colors=[PALETTE[i % len(PALETTE)] for i in range(demos.n_demos)],
+                labels=[f"demo {i}" for i in range(demos.n_demos)]), static=True)
+            self._paths3d.append("demos/path")
+        self._demo_dofs = keys
+        self._timed(start)
+
+    # ------------------------------------------------------------------ model
+    def log_model(self, model: Any, demos: DemoSet | None = None) -> None:
+        """The (phase, f) plane of each DOF: the training data (from the model if it was fitted
+        in this process, else recomputed from ``demos``), for a GMM-DMP its components (2-sigma
+        ellipses) and the GMR mean with a +-2 sigma band; for an LWR-DMP its forcing mean."""
+        if self._rec is None:
+            return
+        start = time.perf_counter()
+        space = next((s for (n, s) in self._names if n == model.n_dof_), "joint")
+        keys = self._keys(model.n_dof_, space, getattr(model, "names_", None))
+        duration = float(model.duration_)
+        for i, (u, f) in enumerate(forcing_data(model, demos)):
+            self._model_data(keys, i, u, f, duration)
+        u = np.linspace(0.0, 1.0, _GMR_POINTS)
+        mean, variance = model.forcing(np.exp(-model.alpha1 * u))
+        index = [_duration("phase", u), _duration("time", u * duration)]
+        is_gmm = isinstance(model, GMMDMP)
+        for j, key in enumerate(keys):
+            root = f"model/{_part(key)}"
+            self._scalars(f"{root}/mean", index, mean[:, j])
+            self._style(f"{root}/mean", [MEAN_COLOR], ["GMR mean" if is_gmm else "LWR mean"], [2.5])
+            if is_gmm:
+                sigma = np.sqrt(np.maximum(variance[:, j], 0.0))
+                self._scalars(f"{root}/band", index, np.column_stack([mean[:, j] + 2 * sigma,
+                                                                      mean[:, j] - 2 * sigma]))
+                self._style(f"{root}/band", [BAND_COLOR] * 2, ["+2 sigma", "-2 sigma"], [1.0, 1.0])
+                self._model_components(root, model, j, duration)
+        self._rec.log("model/summary", rr.TextDocument(self._model_summary(model, keys),
+                                                       media_type=rr.MediaType.MARKDOWN), static=True)
+        self._model_dofs = keys
+        self._timed(start)
+
+    def _model_data(self, keys: Sequence[str], i: int, u: np.ndarray, f: np.ndarray, duration: float) -> None:
+        """Forcing targets of demo ``i`` as points over phase u (T,), f (T, n_dof)."""
+        index = [_duration("phase", u), _duration("time", u * duration)]
+        color = PALETTE[i % len(PALETTE)]
+        for j, key in enumerate(keys):
+            entity = f"model/{_part(key)}/data/demo{i}"
+            self._scalars(entity, index, f[:, j])
+            self._rec.log(entity, rr.SeriesPoints(colors=[color], names=[f"f demo {i}"], marker_sizes=[1.5]),
+                          static=True)
+
+    def _model_components(self, root: str, model: GMMDMP, dof: int, duration: float) -> None:
+        """The 2-sigma ellipse of each GMM component of DOF ``dof`` as its upper and lower half."""
+        for k, (mean, covariance) in enumerate(zip(model.means_[dof], model.covariances_[dof], strict=True)):
+            x, upper, lower = ellipse_halves(mean, covariance)
+            u = _to_normalised_time(model, x)
+            keep = np.isfinite(u)
+            if keep.sum() < 2:
+                continue
+            order = np.argsort(u[keep], kind="stable")
+            u, upper, lower = u[keep][order], upper[keep][order], lower[keep][order]
+            entity = f"{root}/components/{k}"
+            self._scalars(entity, [_duration("phase", u), _duration("time", u * duration)],
+                          np.column_stack([upper, lower]))
+            weight = float(model.weights_[dof][k])
+            self._style(entity, [COMPONENT_COLOR] * 2, [f"component {k} (w {weight:.2f})", f"component {k}"],
+                        [1.0, 1.0])
+
+    @staticmethod
+    def _model_summary(model: Any, keys: Sequence[str]) -> str:
+        """Markdown: the model's kind and, for a GMM-DMP, K per DOF."""
+        lines = [f"**{type(model).__name__}**, {len(keys)} DOF, mean duration {model.duration_:.3f} s", ""]
+        if isinstance(model, GMMDMP):
+            lines += ["| DOF | K |", "|---|---|"]
+            lines += [f"| {key} | {int(k)} |" for key, k in zip(keys, model.n_components_, strict=True)]
+            lines += ["", f"phase coordinate: {model.phase_coordinate}"]
+        else:
+            lines.append(f"{getattr(model, 'n_basis', '?')} basis functions")
+        return "\n".join(lines)
+
+    # ------------------------------------------------------------------ trajectories
+    def log_trajectory(self, name: str, trajectory: Trajectory, *, space: str = "joint",
+                       max_rate: float | None = TRAJECTORY_MAX_RATE) -> None:
+        """A reproduced or retargeted trajectory: positions per DOF, velocities and accelerations
+        (``trajectories/<name>/...``), at most ``max_rate`` Hz (None: every sample; the last
+        sample is always kept); in task space with 3 DOF also its 3-D path."""
+        _check_space(space)
+        if self._rec is None:
+            return
+        start = time.perf_counter()
+        keys = self._keys(trajectory.n_dof, space)
+        root = f"trajectories/{_part(name)}"
+        order = list(self._trajectories).index(name) if name in self._trajectories else len(self._trajectories)
+        color = TRAJECTORY_COLORS[order % len(TRAJECTORY_COLORS)]
+        rows = decimated_rows(trajectory.t, max_rate)
+        t, q, qd, qdd = (np.asarray(a)[rows] for a in (trajectory.t, trajectory.q, trajectory.qd, trajectory.qdd))
+        index = [_duration("time", t - t[0])]
+        for j, key in enumerate(keys):
+            entity = f"{root}/q/{_part(key)}"
+            self._scalars(entity, index, q[:, j])
+            self._style(entity, [color], [name], [2.0])
+        joint_colors = [PALETTE[j % len(PALETTE)] for j in range(len(keys))]
+        for field, values in (("qd", qd), ("qdd", qdd)):
+            self._scalars(f"{root}/{field}", index, values)
+            self._style(f"{root}/{field}", joint_colors, [f"{field} {key}" for key in keys])
+        if space == "task" and trajectory.n_dof == 3:
+            self._rec.log(f"{root}/path", rr.LineStrips3D([q], radii=0.002, colors=[color],
+                                                          labels=[name]), static=True)
+            self._paths3d.append(f"{root}/path")
+        self._trajectories[name] = (keys, space)
+        self._timed(start)
+
+    # ------------------------------------------------------------------ tracking
+    def log_tracking(self, case: str, series: Mapping[str, Any]) -> None:
+        """The time series of one closed-loop run (a dict of :func:`evaluate_tracking` or
+        :func:`cli.artifacts.load_tracking`): per joint q, q_ref and e; the envelope +-delta;
+        tau, the NN compensation, W-hat_G column norms and the tool position."""
+        if self._rec is None:
+            return
+        start = time.perf_counter()
+        root = f"tracking/{_part(case)}"
+        t = np.asarray(series["t"], dtype=float)
+        index = [_duration("time", t)]
+        q = np.asarray(series["q"], dtype=float) if "q" in series else None
+        n = q.shape[1] if q is not None else np.asarray(series["error"]).shape[1]
+        joints = dof_keys(n, "joint")
+        colors = [PALETTE[j % len(PALETTE)] for j in range(n)]
+        logged: dict[str, Any] = {"joints": joints, "fields": [], "extra": []}
+        for field in ("q", "q_ref", "error"):
+            if field not in series:
+                continue
+            values = np.asarray(series[field], dtype=float)
+            for j, joint in enumerate(joints):
+                entity = f"{root}/{_part(joint)}/{field}"
+                self._scalars(entity, index, values[:, j])
+                color = REFERENCE_COLOR if field == "q_ref" else colors[j]
+                label = {"q": f"q {joint}", "q_ref": f"q_ref {joint}", "error": f"e {joint}"}[field]
+                self._style(entity, [color], [label], [1.0 if field == "q_ref" else 1.5])
+            logged["fields"].append(field)
+        if "delta" in series:
+            delta = np.asarray(series["delta"], dtype=float)
+            self._scalars(f"{root}/envelope", index, np.column_stack([delta, -delta]))
+            self._style(f"{root}/envelope", [ENVELOPE_COLOR] * 2, ["+delta", "-delta"], [1.5, 1.5])
+            logged["envelope"] = True
+        for field, label in (("compensation", "NN"), ("w_g_column_norms", "|W_G|"), ("tau", "tau")):
+            values = np.asarray(series.get(field, []), dtype=float)
+            if values.ndim != 2 or values.shape[0] != t.size or not np.isfinite(values).any():
+                continue
+            self._scalars(f"{root}/{field}", index, values)
+            names = [f"{label} {joints[j]}" if values.shape[1] == n else f"{label} {j}"
+                     for j in range(values.shape[1])]
+            self._style(f"{root}/{field}", [PALETTE[j % len(PALETTE)] for j in range(values.shape[1])], names)
+            logged["extra"].append(field)
+        tool = np.asarray(series.get("tool_pos", []), dtype=float)
+        if tool.ndim == 2 and tool.shape == (t.size, 3):
+            self._scalars(f"{root}/tool_pos", index, tool)
+            self._style(f"{root}/tool_pos", PALETTE[:3], ["tool x", "tool y", "tool z"])
+            logged["extra"].append("tool_pos")
+        self._cases[case] = logged
+        self._timed(start)
+
+    # ------------------------------------------------------------------ scene
+    def log_scene(self, case: str, model: mujoco.MjModel, series: Mapping[str, Any], *,
+                  max_rate: float = SCENE_MAX_RATE) -> None:
+        """The 3-D scene of one run: each body's geoms (static, in the body frame) and its pose at
+        the scene samples (``scene_t``, ``body_pos`` (S, nbody, 3), ``body_quat`` (S, nbody, 4,
+        w x y z); decimated to at most ``max_rate`` Hz; the rest pose at ``qpos0`` without
+        samples), the tool point and path (``tool_pos``) and the ink trace (``ink`` (n, 2) m, on
+        the paper) if the series has one."""
+        if self._rec is None:
+            return
+        start = time.perf_counter()
+        root = f"scene/{_part(case)}"
+        scene_t = np.asarray(series.get("scene_t", []), dtype=float).ravel()
+        body_pos = np.asarray(series.get("body_pos", np.zeros((0, model.nbody, 3))), dtype=float)
+        body_quat = np.asarray(series.get("body_quat", np.zeros((0, model.nbody, 4))), dtype=float)
+        if scene_t.size and body_pos.shape[1:] != (model.nbody, 3):
+            raise ValueError(f"log_scene({case!r}): body_pos has shape {body_pos.shape}, the model has "
+                             f"{model.nbody} bodies: expected ({scene_t.size}, {model.nbody}, 3)")
+        if scene_t.size:
+            keep = slice(None, None, decimation_stride(scene_t, max_rate))
+            scene_t, body_pos, body_quat = scene_t[keep], body_pos[keep], body_quat[keep]
+        else:
+            rest_pos, rest_quat = _rest_poses(model)
+            body_pos, body_quat = rest_pos[None], rest_quat[None]
+        self._log_bodies(root, model, scene_t, body_pos, body_quat)
+        self._log_tool(root, series, scene_t)
+        ink = series.get("ink")
+        if ink is None:                                 # an evaluate_tracking result: in its task info
+            ink = series.get("task_info", {}).get("ink")
+        if ink is not None and np.asarray(ink).size:
+            from envs.tasks.draw import PAPER_Z
+
+            strokes = ink_strokes(np.asarray(ink, dtype=float), PAPER_Z + _INK_LIFT)
+            self._rec.log(f"{root}/ink", rr.LineStrips3D(strokes, radii=0.0008, colors=[INK_COLOR]), static=True)
+        if case not in self._scenes:
+            self._scenes.append(case)
+        self._timed(start)
+
+    def _log_bodies(self, root: str, model: mujoco.MjModel, scene_t: np.ndarray, body_pos: np.ndarray,
+                    body_quat: np.ndarray) -> None:
+        """Static geometry per body and the body poses (static where a body does not move)."""
+        import mujoco
+
+        index = [_duration("time", scene_t)] if scene_t.size else []
+        for body, geoms in visible_geoms_by_body(model).items():
+            entity = f"{root}/bodies/{_part(_name(model, mujoco.mjtObj.mjOBJ_BODY, body, 'body'))}"
+            pos, quat = body_pos[:, body], _xyzw(body_quat[:, body])
+            moving = pos.shape[0] > 1 and (np.ptp(pos, axis=0).max() > 1e-9 or np.ptp(quat, axis=0).max() > 1e-9)
+            if moving:
+                rr.send_columns(entity, indexes=index,
+                                columns=rr.Transform3D.columns(translation=pos, quaternion=quat),
+                                recording=self._rec)
+            else:
+                self._rec.log(entity, rr.Transform3D(translation=pos[0], quaternion=quat[0]), static=True)
+            for shape, archetype in geom_archetypes(model, geoms).items():
+                self._rec.log(f"{entity}/{shape}", archetype, static=True)
+
+    def _log_tool(self, root: str, series: Mapping[str, Any], scene_t: np.ndarray) -> None:
+        """The whole tool path (static) and the tool point at the scene samples."""
+        tool = np.asarray(series.get("tool_pos", []), dtype=float)
+        if tool.ndim != 2 or tool.shape[0] < 1 or tool.shape[1] != 3:
+            return
+        self._rec.log(f"{root}/tool_path", rr.LineStrips3D([tool], radii=0.001, colors=[TOOL_COLOR]), static=True)
+        t = np.asarray(series.get("t", []), dtype=float)
+        if scene_t.size and t.size == tool.shape[0]:
+            at = np.column_stack([np.interp(scene_t, t, tool[:, k]) for k in range(3)])
+            rr.send_columns(f"{root}/tool", indexes=[_duration("time", scene_t)],
+                            columns=rr.Points3D.columns(positions=at), recording=self._rec)
+            self._rec.log(f"{root}/tool", rr.Points3D.from_fields(radii=0.008, colors=[TOOL_COLOR]), static=True)
+
+    # ------------------------------------------------------------------ texts
+    def log_text(self, path: str, text: str, *, media_type: str = rr.MediaType.MARKDOWN) -> None:
+        """A text (static) at ``text/<path>``: e.g. the summary table (Markdown) or the scenario
+        (``media_type="text/plain"``)."""
+        if self._rec is None:
+            return
+        start = time.perf_counter()
+        path = path.strip("/")
+        path = path[len("text/"):] if path.startswith("text/") else path
+        entity = "text/" + "/".join(_part(part) for part in path.split("/"))
+        self._rec.log(entity, rr.TextDocument(text, media_type=media_type), static=True)
+        if entity not in self._texts:
+            self._texts.append(entity)
+        self._timed(start)
+
+    # ------------------------------------------------------------------ blueprint
+    def send_blueprint(self) -> None:
+        """Send the default blueprint for what was logged so far (also done by :meth:`close`)."""
+        if self._rec is None:
+            return
+        self._rec.send_blueprint(self._blueprint(), make_active=True, make_default=True)
+        self._dirty = False
+
+    def _blueprint(self) -> rrb.Blueprint:
+        """Scenes on the left, plots and texts in tabs on the right, time panel on ``time``."""
+        tabs: list[Any] = []
+        if self._demo_dofs or self._trajectories:
+            tabs.append(self._demos_tab())
+        if self._model_dofs:
+            views = [rrb.TimeSeriesView(name=f"f {dof}", origin=f"model/{_part(dof)}") for dof in self._model_dofs]
+            views.append(rrb.TextDocumentView(name="model", origin="model/summary"))
+            tabs.append(rrb.Grid(*views, name="model (phase, f)"))
+        tabs += [self._tracking_tab(case, logged) for case, logged in self._cases.items()]
+        tabs += [rrb.TextDocumentView(name=entity[len("text/"):], origin=entity) for entity in self._texts]
+        scenes = [self._scene_view(case) for case in self._scenes]
+        if not scenes and self._paths3d:
+            scenes.append(rrb.Spatial3DView(name="task space", origin="/", contents=list(self._paths3d)))
+        parts: list[Any] = []
+        if scenes:
+            parts.append(rrb.Tabs(*scenes, name="scene"))
+        if tabs:
+            parts.append(rrb.Tabs(*tabs, name="plots"))
+        if not parts:
+            layout: Any = rrb.Vertical(name="empty")
+        elif len(parts) == 1:
+            layout = parts[0]
+        else:
+            layout = rrb.Horizontal(*parts, column_shares=[2, 3])
+        return rrb.Blueprint(layout, rrb.TimePanel(timeline="time"), rrb.SelectionPanel(state="collapsed"))
+
+    def _demos_tab(self) -> rrb.Grid:
+        """One plot per DOF: the demonstrations and the trajectories' positions."""
+        dofs = list(self._demo_dofs)
+        for keys, _ in self._trajectories.values():
+            dofs += [key for key in keys if key not in dofs]
+        views = []
+        for dof in dofs:
+            contents = [f"demos/{_part(dof)}/**"]
+            contents += [f"trajectories/{_part(name)}/q/{_part(dof)}"
+                         for name, (keys, _) in self._trajectories.items() if dof in keys]
+            views.append(rrb.TimeSeriesView(name=dof, origin="/", contents=contents))
+        return rrb.Grid(*views, name="demonstrations")
+
+    def _tracking_tab(self, case: str, logged: Mapping[str, Any]) -> rrb.Grid:
+        """Per joint q against q_ref over e with +-delta; the NN torques, W-hat_G and tau."""
+        root = f"tracking/{_part(case)}"
+        cells: list[Any] = []
+        for joint in logged["joints"]:
+            base = f"{root}/{_part(joint)}"
+            pair = []
+            if {"q", "q_ref"} & set(logged["fields"]):
+                pair.append(rrb.TimeSeriesView(name=f"{joint}: q, q_ref", origin="/",
+                                               contents=[f"{base}/q", f"{base}/q_ref"]))
+            if "error" in logged["fields"]:
+                contents = [f"{base}/error"] + ([f"{root}/envelope"] if logged.get("envelope") else [])
+                pair.append(rrb.TimeSeriesView(name=f"{joint}: e, ±delta", origin="/", contents=contents))
+            if pair:
+                cells.append(rrb.Vertical(*pair, name=joint))
+        titles = {"compensation": "NN compensation (N·m)", "w_g_column_norms": "W_G column norms",
+                  "tau": "tau (N·m)", "tool_pos": "tool position (m)"}
+        extra = [rrb.TimeSeriesView(name=titles[field], origin=f"{root}/{field}") for field in logged["extra"]]
+        if extra:
+            cells.append(rrb.Vertical(*extra, name="torques"))
+        return rrb.Grid(*cells, name=f"tracking {case}", grid_columns=4)
+
+    def _scene_view(self, case: str) -> rrb.Spatial3DView:
+        """The 3-D view of one case (and the task-space paths), seen from the front right."""
+        return rrb.Spatial3DView(
+            name=f"scene {case}", origin="/", contents=[f"scene/{_part(case)}/**", *self._paths3d],
+            eye_controls=rrb.EyeControls3D(position=(2.2, -0.8, 0.9), look_target=(0.5, 0.2, -0.1),
+                                           eye_up=(0.0, 0.0, 1.0)))
