@@ -6,7 +6,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import time
 from collections import defaultdict
 from pathlib import Path
 
@@ -251,8 +250,9 @@ def test_task_space_paths_and_ink(run_files, tmp_path):
     assert strips.size == 2 * 50 * 3
 
 
-def test_20s_run_logs_fast(run_files, tmp_path):
-    """A 20 s run's worth: 2,000 tracking samples and 400 scene samples."""
+def test_a_20s_run_is_logged_completely(run_files, tmp_path):
+    """A 20 s run's worth: 2,000 tracking samples and 400 scene samples all reach the file
+    (the logging time is printed by benchmarks/bench_cli.py, not asserted here)."""
     model = run_files["mj_model"]
     rng = np.random.default_rng(0)
     n_t, n_s = 2000, 400
@@ -263,11 +263,14 @@ def test_20s_run_logs_fast(run_files, tmp_path):
               "w_g_column_norms": rng.random((n_t, 7)), "tool_pos": rng.random((n_t, 3)),
               "scene_t": np.arange(n_s) * 0.05, "body_pos": rng.random((n_s, model.nbody, 3)),
               "body_quat": quat / np.linalg.norm(quat, axis=2, keepdims=True)}
-    start = time.perf_counter()
-    with RunRecording(tmp_path / "long.rrd") as rec:
+    path = tmp_path / "long.rrd"
+    with RunRecording(path) as rec:
         rec.log_tracking("rbfnn", series)
         rec.log_scene("rbfnn", model, series)
-    assert time.perf_counter() - start < 2.0                                     # measured ~0.1 s
+    found = read_chunks(path)
+    times, values = column(found["tracking/rbfnn/s1/error"], "Scalars:scalars")
+    assert times.size == n_t
+    np.testing.assert_allclose(values.ravel(), series["error"][:, 1])
 
 
 # ---------------------------------------------------------------------------------- lifecycle

@@ -1,0 +1,497 @@
+"""The ``baxter-lfd`` command line: capture, fit, retarget, track, run, report, envs.
+
+Each command reads and writes files that the next one takes (``demos.npz`` -> ``model.npz``
+-> ``traj.npz`` -> ``metrics.json``); ``run`` chains them for a scenario. Results go to
+stdout (``--json`` for machine-readable output), progress to stderr (``--quiet`` silences
+it). Bad input -- a missing or foreign file, a wrong goal length, an unknown environment,
+controller or scenario key -- prints one line ``error: ...`` on stderr and exits with code 2,
+without a traceback and without writing a partial output file.
+
+Exit codes: 0 success; 1 a scenario's checks failed (``run``) or an internal error; 2 bad
+input; 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import tomllib
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import click
+
+from dmp_pipeline.errors import InvalidInputError
+
+from . import artifacts
+
+CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
+
+
+class BadInput(click.ClickException):
+    """Bad input: one line on stderr, exit code 2."""
+
+    exit_code = 2
+
+
+class LfdGroup(click.Group):
+    """A click group whose every error is one line on stderr (exit 2 for bad input)."""
+
+    def main(self, args: Sequence[str] | None = None, prog_name: str | None = None,
+             complete_var: str | None = None, standalone_mode: bool = True, **extra: Any) -> Any:
+        try:
+            # with standalone_mode=False click returns ctx.exit()'s code (commands return None)
+            returned = super().main(args, prog_name or "baxter-lfd", complete_var, standalone_mode=False, **extra)
+        except click.exceptions.Exit as exc:
+            code = exc.exit_code
+        except click.exceptions.Abort:
+            click.echo("error: aborted", err=True)
+            code = 130
+        except KeyboardInterrupt:
+            click.echo("error: interrupted", err=True)
+            code = 130
+        except click.UsageError as exc:
+            hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx is not None else ""
+            click.echo(f"error: {_one_line(exc.format_message())}{hint}", err=True)
+            code = 2
+        except click.ClickException as exc:
+            click.echo(f"error: {_one_line(exc.format_message())}", err=True)
+            code = exc.exit_code
+        except (InvalidInputError, ValueError, OSError) as exc:
+            click.echo(f"error: {_one_line(str(exc))}", err=True)
+            code = 2
+        else:
+            code = returned if isinstance(returned, int) else 0
+        if standalone_mode:
+            sys.exit(code)
+        return code
+
+
+def _one_line(text: str) -> str:
+    return " ".join(part.strip() for part in str(text).splitlines() if part.strip())
+
+
+# ----------------------------------------------------------------------------- shared options
+def common_options(command: Callable) -> Callable:
+    """``--quiet``, ``--json``, ``--rerun FILE.rrd`` and ``--spawn`` on a command."""
+    command = click.option("--spawn", is_flag=True,
+                           help="Also open the rerun viewer, if one can start here.")(command)
+    command = click.option("--rerun", "rerun_path", type=click.Path(dir_okay=False, path_type=Path),
+                           help="Log this command's data to a rerun recording (.rrd).")(command)
+    command = click.option("--json", "as_json", is_flag=True,
+                           help="Print the results as JSON on stdout.")(command)
+    command = click.option("-q", "--quiet", is_flag=True,
+                           help="No progress bars or stage lines on stderr.")(command)
+    return command
+
+
+def _reporter(quiet: bool):
+    from .progress import Reporter
+
+    return Reporter(quiet=quiet)
+
+
+def _recording(path: Path | None, spawn: bool, name: str):
+    from .recording import RunRecording
+
+    if path is not None:
+        _check_output(path, ".rrd")
+    return RunRecording(path, spawn=spawn, recording_name=name)
+
+
+def _check_output(path: Path, suffix: str | None = None) -> None:
+    """Refuse an output path whose directory does not exist or that is a directory."""
+    if path.is_dir():
+        raise BadInput(f"{path}: is a directory, expected a file name")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise BadInput(f"{path}: directory {parent} does not exist")
+
+
+def _emit(as_json: bool, result: dict[str, Any], text: str) -> None:
+    if as_json:
+        click.echo(json.dumps(artifacts.to_jsonable(result), allow_nan=False))
+    else:
+        click.echo(text)
+
+
+def parse_numbers(name: str, text: str | None, size: int | None = None) -> list[float] | None:
+    """``"1,2,3"`` -> ``[1.0, 2.0, 3.0]`` (``size`` values if given), or :class:`BadInput`."""
+    if text is None:
+        return None
+    try:
+        values = [float(part) for part in text.replace(" ", "").split(",") if part != ""]
+    except ValueError:
+        raise BadInput(f"{name} must be comma-separated numbers, got {text!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise BadInput(f"{name} contains NaN or inf")
+    if size is not None and len(values) != size:
+        raise BadInput(f"{name} must have {size} values, got {len(values)}")
+    return values
+
+
+def parse_env_option(text: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` of ``--env-option``: numbers separated by commas become a list, one number a
+    float, true/false a boolean, anything else a TOML value or a string."""
+    key, sep, value = text.partition("=")
+    key, value = key.strip(), value.strip()
+    if not sep or not key:
+        raise BadInput(f"--env-option {text!r}: expected KEY=VALUE, e.g. cup_pos=0.779,0.019,-0.22")
+    if "," in value and not value.startswith("["):
+        return key, parse_numbers(f"--env-option {key}", value)
+    try:
+        return key, tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        return key, value
+
+
+def _load(kind: str, path: Path):
+    """Load a demos / model / trajectory file (errors name the file and its kind)."""
+    from dmp_pipeline import DemoSet, Trajectory
+    from dmp_pipeline.models import DMPModel
+
+    loader = {"demos": DemoSet.load, "model": DMPModel.load, "trajectory": Trajectory.load}[kind]
+    return loader(path)
+
+
+# ----------------------------------------------------------------------------- commands
+@click.group("baxter-lfd", cls=LfdGroup, context_settings=CONTEXT)
+@click.version_option(package_name="baxter-lfd", prog_name="baxter-lfd")
+def cli() -> None:
+    """Learning from demonstration on a simulated Baxter: capture demonstrations, fit a
+    GMM-DMP, retarget it, and track it with the adaptive neural controller.
+
+    \b
+    Quick start (the default pouring scenario, into runs/):
+        baxter-lfd run
+    Step by step:
+        baxter-lfd capture pour -n 5 --seed 0 -o demos.npz
+        baxter-lfd fit demos.npz -o model.npz
+        baxter-lfd retarget model.npz -o traj.npz --goal-cup 0.779,0.019,-0.22
+        baxter-lfd track traj.npz --env BaxterPour-v0 --env-option cup_pos=0.779,0.019,-0.22 -o metrics.json
+    """
+
+
+@cli.command(context_settings=CONTEXT)
+@click.option("--json", "as_json", is_flag=True, help="Print the list as JSON.")
+def envs(as_json: bool) -> None:
+    """List the registered Baxter environments, one line each.
+
+    Reads: nothing. Writes: nothing (stdout only).
+
+    \b
+    Example: baxter-lfd envs --json
+    """
+    from envs import ENVIRONMENTS
+
+    rows = [{"id": env_id, "entry_point": entry, "summary": summary}
+            for env_id, (entry, summary) in ENVIRONMENTS.items()]
+    width = max(len(r["id"]) for r in rows)
+    _emit(as_json, {"environments": rows}, "\n".join(f"{r['id']:<{width}}  {r['summary']}" for r in rows))
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("task", type=click.Choice(["pour", "draw"]))
+@click.option("-n", "--n-demos", default=5, show_default=True, type=click.IntRange(1, 50),
+              help="Simulated demonstrations to record.")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(0),
+              help="Seed of the simulated demonstrator.")
+@click.option("-o", "--output", default="demos.npz", show_default=True,
+              type=click.Path(dir_okay=False, path_type=Path), help="Demonstrations file to write.")
+@click.option("--from-csv", "csv_files", multiple=True, type=click.Path(dir_okay=False, path_type=Path),
+              help="Read a Baxter SDK joint_recorder CSV instead (repeat for several demonstrations).")
+@click.option("--arm", default="left", show_default=True, type=click.Choice(["left", "right"]),
+              help="Arm whose joints are read from the CSV files.")
+@click.option("--from-lasa", "lasa_shape", metavar="SHAPE",
+              help="Use real handwriting: the LASA shape SHAPE (e.g. Sine) placed on the drawing paper.")
+@common_options
+def capture(task: str, n_demos: int, seed: int, output: Path, csv_files: tuple[Path, ...], arm: str,
+            lasa_shape: str | None, quiet: bool, as_json: bool, rerun_path: Path | None, spawn: bool) -> None:
+    """Record demonstrations of TASK (pour or draw) and write them to a .npz file.
+
+    Simulated kinesthetic teaching by default: a compliant "hand" guides the arm in MuJoCo,
+    with a person's variability (pouring: joint angles, rad; drawing: tool-point x, y, z, m).
+    --from-csv reads real Baxter recordings; --from-lasa uses the LASA handwriting dataset.
+
+    Reads: CSV files with --from-csv. Writes: OUTPUT (demos.npz).
+
+    \b
+    Example: baxter-lfd capture pour -n 5 --seed 0 -o demos.npz
+    """
+    from . import stages
+
+    if csv_files and lasa_shape:
+        raise BadInput("give --from-csv or --from-lasa, not both")
+    _check_output(output)
+    reporter = _reporter(quiet)
+    source = "csv" if csv_files else "lasa" if lasa_shape else "simulated"
+    reporter.stage(f"capture: {source} demonstrations for {task}")
+    with _recording(rerun_path, spawn, f"capture-{task}") as recording:
+        demos = stages.capture(task, n_demos, seed, source=source, files=[str(p) for p in csv_files], arm=arm,
+                               shape=lasa_shape or "Sine")
+        demos.save(output)
+        space = "task" if stages.is_task_space(demos.names) else "joint"
+        recording.log_demos(demos, space=space)
+    result = {"output": str(output), "task": task, "source": source, "space": space, "n_demos": demos.n_demos,
+              "n_dof": demos.n_dof, "names": list(demos.names), "durations": demos.durations}
+    _emit(as_json, result, f"wrote {output}: {demos.n_demos} demonstrations x {demos.n_dof} DOF ({space} space, "
+                           f"{'m' if space == 'task' else 'rad'}), durations "
+                           f"{', '.join(f'{d:.2f}' for d in demos.durations)} s")
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("demos_path", metavar="DEMOS", type=click.Path(path_type=Path))
+@click.option("-o", "--output", default="model.npz", show_default=True,
+              type=click.Path(dir_okay=False, path_type=Path), help="Model file to write.")
+@click.option("--method", default="gmm", show_default=True, type=click.Choice(["gmm", "lwr"]),
+              help="Forcing-term model: GMM/GMR (the paper) or locally weighted regression.")
+@click.option("--max-components", default=10, show_default=True, type=click.IntRange(1, 50),
+              help="BIC chooses K in 1..this per DOF (gmm).")
+@click.option("--n-components", default=0, show_default=True, type=click.IntRange(0, 50),
+              help="Fix K instead of BIC (gmm; 0: BIC).")
+@click.option("--n-init", default=1, show_default=True, type=click.IntRange(1, 20),
+              help="k-means++ restarts per K (gmm).")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Seed of the k-means++ starts.")
+@common_options
+def fit(demos_path: Path, output: Path, method: str, max_components: int, n_components: int, n_init: int,
+        seed: int, quiet: bool, as_json: bool, rerun_path: Path | None, spawn: bool) -> None:
+    """Fit a GMM-DMP (or LWR-DMP) to the demonstrations in DEMOS and write the model.
+
+    Prints the number of Gaussians BIC chose per DOF and the fit error: the RMS distance
+    between each demonstration and the model's rollout from that demonstration's start to
+    its goal over its duration, averaged over the demonstrations.
+
+    Reads: DEMOS (from capture). Writes: OUTPUT (model.npz).
+
+    \b
+    Example: baxter-lfd fit demos.npz -o model.npz --max-components 10
+    """
+    from . import stages
+
+    demos = _load("demos", demos_path)
+    _check_output(output)
+    reporter = _reporter(quiet)
+    reporter.stage(f"fit: {method} on {demos.n_demos} demonstrations x {demos.n_dof} DOF")
+    with _recording(rerun_path, spawn, "fit") as recording:
+        model, summary = stages.fit(demos, method, max_components=max_components, n_components=n_components,
+                                    n_init=n_init, seed=seed)
+        model.save(output)
+        recording.log_demos(demos, space=summary["space"])
+        recording.log_model(model, demos)
+    summary["output"] = str(output)
+    scale, unit = 1e3, "mm" if summary["units"] == "m" else "mrad"
+    lines = [f"wrote {output}: {method} model of {demos.n_dof} DOF from {demos.n_demos} demonstrations",
+             f"{'DOF':<10}{'K':>4}{'fit error (' + unit + ')':>20}"]
+    for i, name in enumerate(summary["names"]):
+        k = summary["n_components"][i] if summary["n_components"] else "-"
+        lines.append(f"{name:<10}{k!s:>4}{scale * summary['fit_error'][i]:>20.3f}")
+    _emit(as_json, summary, "\n".join(lines))
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("model_path", metavar="MODEL", type=click.Path(path_type=Path))
+@click.option("-o", "--output", default="traj.npz", show_default=True,
+              type=click.Path(dir_okay=False, path_type=Path), help="Joint reference file to write.")
+@click.option("--start", metavar="Q1,...", help="New start in the model's space (7 joint angles, rad).")
+@click.option("--goal", metavar="Q1,...,Q7", help="New goal in the model's space (7 joint angles, rad; "
+              "x,y,z in m for a task-space model).")
+@click.option("--goal-xyz", metavar="X,Y,Z", help="Move the tool point to x, y, z (m, base frame), keeping "
+              "the demonstrated goal's orientation (IK).")
+@click.option("--goal-cup", metavar="X,Y,Z", help="Pouring: turn the final pose about the s0 axis to face "
+              "a cup at x, y, z (m).")
+@click.option("--duration", type=click.FloatRange(0, 600, min_open=True), metavar="SECONDS",
+              help="New duration (s); default the demonstrations' mean.")
+@common_options
+def retarget(model_path: Path, output: Path, start: str | None, goal: str | None, goal_xyz: str | None,
+             goal_cup: str | None, duration: float | None, quiet: bool, as_json: bool, rerun_path: Path | None,
+             spawn: bool) -> None:
+    """Generate a motion from MODEL with a new start, goal and/or duration.
+
+    The DMP scales the learned shape in space (new start and goal) and time (new duration).
+    With no option it reproduces the demonstrations (their mean start, goal and duration).
+    A task-space model's motion is turned into joint angles by IK (gripper down).
+
+    Reads: MODEL (from fit). Writes: OUTPUT (traj.npz), a joint reference for track.
+
+    \b
+    Examples:
+        baxter-lfd retarget model.npz -o traj.npz
+        baxter-lfd retarget model.npz -o traj.npz --goal-xyz 0.75,0.10,-0.05 --duration 6
+    """
+    from . import stages
+
+    model = _load("model", model_path)
+    _check_output(output)
+    n = model.n_dof_
+    kwargs = {"start": parse_numbers("--start", start, n), "goal": parse_numbers("--goal", goal, n),
+              "goal_xyz": parse_numbers("--goal-xyz", goal_xyz, 3),
+              "goal_cup": parse_numbers("--goal-cup", goal_cup, 3),
+              "duration": duration}
+    reporter = _reporter(quiet)
+    reporter.stage("retarget: rollout" + (" and IK" if stages.is_task_space(model.names_) else ""))
+    with _recording(rerun_path, spawn, "retarget") as recording:
+        reference = stages.retarget(model, **kwargs)
+        reference.joint.save(output)
+        space = "task" if stages.is_task_space(model.names_) else "joint"
+        recording.log_trajectory("retargeted", reference.motion, space=space)
+    result = {"output": str(output), "space": space, "start": reference.start, "goal": reference.goal,
+              "duration": reference.motion.duration, "n_samples": len(reference.joint.t)}
+    fmt = ", ".join
+    _emit(as_json, result, f"wrote {output}: {reference.motion.duration:.3f} s joint reference; start "
+                           f"[{fmt(f'{v:.4f}' for v in reference.start)}], goal "
+                           f"[{fmt(f'{v:.4f}' for v in reference.goal)}] ({'m' if space == 'task' else 'rad'})")
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("traj_path", metavar="[TRAJ]", required=False, type=click.Path(path_type=Path))
+@click.option("--env", "env_id", default="BaxterPour-v0", show_default=True, help="Environment (see envs).")
+@click.option("--controller", default="rbfnn", show_default=True,
+              type=click.Choice(["rbfnn", "no-nn", "computed-torque"]),
+              help="Adaptive RBF network controller, the same without learning, or computed torque.")
+@click.option("--payload", type=click.FloatRange(0, 10), metavar="KG", help="Unknown payload mass (kg).")
+@click.option("--env-option", "env_options", multiple=True, metavar="KEY=VALUE",
+              help="reset() option, repeatable, e.g. cup_pos=0.779,0.019,-0.22.")
+@click.option("--duration", type=click.FloatRange(0, 600, min_open=True), metavar="SECONDS",
+              help="Episode length (s); default: until the environment ends it (20 s without TRAJ).")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Environment reset seed.")
+@click.option("-o", "--output", default="metrics.json", show_default=True,
+              type=click.Path(dir_okay=False, path_type=Path), help="Metrics file to write (JSON).")
+@click.option("--series", type=click.Path(dir_okay=False, path_type=Path),
+              help="Also write the time series (.npz) for report figures.")
+@common_options
+def track(traj_path: Path | None, env_id: str, controller: str, payload: float | None,
+          env_options: tuple[str, ...], duration: float | None, seed: int, output: Path, series: Path | None,
+          quiet: bool, as_json: bool, rerun_path: Path | None, spawn: bool) -> None:
+    """Execute the joint reference TRAJ with a controller in an environment and measure it.
+
+    Without TRAJ the environment's own reference is tracked (BaxterTrack-v0: the circle).
+    Metrics: tracking error per joint (max after the first 4 s, RMS), envelope violations,
+    clipped torque share, peak torque, and the task's own numbers (poured share, ink error).
+
+    Reads: TRAJ (from retarget). Writes: OUTPUT (metrics.json), --series.
+
+    \b
+    Examples:
+        baxter-lfd track traj.npz --env BaxterPour-v0 -o metrics.json
+        baxter-lfd track --env BaxterTrack-v0 --payload 0.94 --controller no-nn -o circle.json
+    """
+    import gymnasium as gym
+
+    import envs as baxter_envs
+
+    from . import stages
+
+    if env_id not in gym.registry:
+        raise BadInput(f"unknown environment {env_id!r} (registered: {', '.join(baxter_envs.ENVIRONMENTS)})")
+    trajectory = _load("trajectory", traj_path) if traj_path is not None else None
+    options = dict(parse_env_option(text) for text in env_options)
+    _check_output(output)
+    if series is not None:
+        _check_output(series)
+    reporter = _reporter(quiet)
+    reporter.stage(f"track: {controller} on {env_id}")
+    with _recording(rerun_path, spawn, f"track-{env_id}") as recording:
+        with reporter.progress("  tracking", 1) as update:
+            metrics = stages.track(trajectory, env_id, controller=controller, payload=payload, env_options=options,
+                                   duration=duration, seed=seed, progress=update)
+        recording.log_tracking(controller, metrics)
+        recording.log_scene(controller, stages._robot_model(env_id), metrics)
+    summary = artifacts.tracking_summary(metrics)
+    if series is not None:
+        artifacts.save_tracking(series, metrics)
+    artifacts.write_json_atomic(output, summary)
+    from .run import format_summary
+
+    _emit(as_json, summary, f"wrote {output}\n" + format_summary({"cases": {controller: summary}, "checks": []}))
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("scenario", required=False, metavar="[SCENARIO]")
+@click.option("--runs-dir", default="runs", show_default=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Where the run directory is created.")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="Override a scenario value, e.g. capture.n_demos=3 or cases.*.duration=5 (repeatable).")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bars or stage lines on stderr.")
+@click.option("--json", "as_json", is_flag=True, help="Print the results as JSON on stdout.")
+@click.option("--rerun", "rerun_path", type=click.Path(dir_okay=False, path_type=Path),
+              help="Also copy the run's recording (run.rrd) to this file.")
+@click.option("--spawn", is_flag=True, help="Also open the rerun viewer, if one can start here.")
+def run(scenario: str | None, runs_dir: Path, overrides: tuple[str, ...], quiet: bool, as_json: bool,
+        rerun_path: Path | None, spawn: bool) -> None:
+    """Run a scenario end to end: capture -> fit -> retarget -> track, and check the results.
+
+    SCENARIO is a .toml file or the name of a bundled one (pour, pour_other_cup, draw_sine,
+    circle_payload); default: pour. Every run gets its own directory RUNS_DIR/<name>-<time>/
+    with the demonstrations, the model, the trajectories, the tracking series, metrics.json,
+    run.rrd and manifest.json (versions, seeds, every parameter). Exit code 1 if a check
+    of the scenario fails.
+
+    Reads: SCENARIO (scenarios/*.toml). Writes: RUNS_DIR/<name>-<time>/, --rerun.
+
+    \b
+    Examples:
+        baxter-lfd run
+        baxter-lfd run draw_sine --set capture.n_demos=3
+    """
+    from .progress import Reporter
+    from .run import format_summary, run_scenario
+    from .scenario import find_scenario, load_scenario
+
+    path = find_scenario(scenario)
+    config = load_scenario(path, overrides)
+    if rerun_path is not None:
+        _check_output(rerun_path)
+    reporter = Reporter(quiet=quiet)
+    reporter.stage(f"run: scenario {config['name']} ({path})")
+    outcome = run_scenario(config, runs_dir, scenario_file=str(path), reporter=reporter, spawn=spawn)
+    run_dir = outcome["run_dir"]
+    if rerun_path is not None:
+        import shutil
+
+        tmp = rerun_path.with_name(f".{rerun_path.name}.tmp")
+        shutil.copyfile(run_dir / artifacts.RECORDING, tmp)
+        tmp.replace(rerun_path)
+    result = {"run_dir": str(run_dir), "passed": outcome["passed"], "metrics": outcome["metrics"]}
+    _emit(as_json, result, f"run directory: {run_dir}\n{format_summary(outcome['metrics'])}\n"
+                           f"{'all checks passed' if outcome['passed'] else 'SOME CHECKS FAILED'}")
+    if not outcome["passed"]:
+        raise click.exceptions.Exit(1)
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("run_dir", type=click.Path(path_type=Path))
+@click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Directory for the figures (default RUN_DIR/report).")
+@click.option("--json", "as_json", is_flag=True, help="Print the list of figures as JSON.")
+@click.option("--quiet", "-q", is_flag=True, help="No stage lines on stderr.")
+def report(run_dir: Path, out_dir: Path | None, as_json: bool, quiet: bool) -> None:
+    """Draw PNG figures of a run directory that mirror the paper's.
+
+    Figs. 6-8 (tracking: reference vs actual, errors in the envelope, NN torque and W_G
+    norms), 10-11 (reproduction and generalisation) and 15 (drawing), as far as the run
+    has the data. Needs matplotlib (pip install 'baxter-lfd[plots]').
+
+    Reads: RUN_DIR (from run). Writes: PNG files into RUN_DIR/report or --output.
+
+    \b
+    Example: baxter-lfd report runs/pour-20261213-101500
+    """
+    from .progress import Reporter
+    from .report import make_report
+
+    Reporter(quiet=quiet).stage(f"report: {run_dir}")
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    paths = make_report(run_dir, out_dir)
+    _emit(as_json, {"figures": [str(p) for p in paths]}, "\n".join(f"wrote {p}" for p in paths))
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """Console-script entry point (``baxter-lfd``)."""
+    cli.main(args=list(argv) if argv is not None else None, prog_name="baxter-lfd")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,290 @@
+"""``baxter-lfd run``: one scenario end to end, into a run directory.
+
+:func:`run_scenario` chains the stages of :mod:`cli.stages` (capture -> fit -> retarget ->
+track) for a validated scenario (:mod:`cli.scenario`), writes every artefact into a new run
+directory (layout in :mod:`cli.artifacts`), logs everything to ``run.rrd`` and evaluates
+the scenario's checks. ``manifest.json`` records what ran (scenario with defaults, seeds,
+package versions, command line), so a run can be reproduced and compared.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import importlib.metadata
+import os
+import platform
+import subprocess
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import artifacts, stages
+from .progress import Reporter, Silent
+
+#: Distributions whose versions the manifest records.
+PACKAGES = ("baxter-lfd", "numpy", "scipy", "mujoco", "gymnasium", "numba", "click", "rerun-sdk")
+#: Scene samples of a closed-loop run are recorded every this many s (the rerun 3-D view).
+SCENE_EVERY = 0.05
+
+
+def package_versions() -> dict[str, str | None]:
+    """Installed versions of :data:`PACKAGES` (None if missing)."""
+    out: dict[str, str | None] = {}
+    for name in PACKAGES:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def source_revision() -> str | None:
+    """The git commit of the source tree (with ``+dirty`` for local changes), if it is a checkout."""
+    root = Path(__file__).resolve().parent.parent
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
+                                timeout=5, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, timeout=5, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return commit + ("+dirty" if dirty else "")
+
+
+def new_run_dir(runs_dir: str | os.PathLike, name: str, now: dt.datetime | None = None) -> Path:
+    """Create ``runs_dir/<name>-<YYYYmmdd-HHMMSS>`` (``-2``, ``-3``, ... if it exists)."""
+    runs_dir = Path(runs_dir)
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    stamp = (now or dt.datetime.now()).strftime("%Y%m%d-%H%M%S")
+    candidate = runs_dir / f"{name}-{stamp}"
+    suffix = 2
+    while True:
+        try:
+            candidate.mkdir()
+            return candidate
+        except FileExistsError:
+            candidate = runs_dir / f"{name}-{stamp}-{suffix}"
+            suffix += 1
+
+
+def evaluate_checks(case: Mapping[str, Any], metrics: Mapping[str, Any],
+                    demo_stats: Mapping[str, float] | None) -> list[dict[str, Any]]:
+    """The case's ``expect`` checks against its metrics: ``[{case, check, value, threshold, passed}]``."""
+    out = []
+    task = metrics["task_info"]
+    for name, wanted in case["expect"].items():
+        if name == "poured_min":
+            value = float(task.get("poured", float("nan")))
+            threshold, passed = wanted, value >= wanted
+        elif name == "within_band":
+            value = float(np.max(metrics["max_abs_error_after_transient"]))
+            threshold = float(metrics["band"])
+            passed = bool(metrics["within_band_after_transient"]) == wanted
+        elif name in ("ink_error_below_demos", "smoother_than_demos"):
+            key, demo_key = (("ink_error", "demo_ink_error") if name == "ink_error_below_demos"
+                             else ("drawn_jerk", "demo_jerk"))
+            value = float(task.get(key, float("nan")))
+            threshold = float(demo_stats[demo_key]) if demo_stats else float("nan")
+            passed = bool(value < threshold) == wanted
+        else:  # pragma: no cover - the scenario schema allows no other checks
+            raise KeyError(name)
+        out.append({"case": case["name"], "check": name, "value": value, "threshold": threshold,
+                    "passed": bool(passed)})
+    return out
+
+
+class _Manifest:
+    """manifest.json, rewritten atomically as the run proceeds."""
+
+    def __init__(self, run_dir: Path, scenario: Mapping[str, Any], scenario_file: str | None) -> None:
+        self.path = run_dir / artifacts.MANIFEST
+        self.data: dict[str, Any] = {
+            "format": artifacts.RUN_FORMAT, "version": 1, "status": "running",
+            "created": dt.datetime.now().astimezone().isoformat(timespec="seconds"),
+            "command": sys.argv, "scenario_file": scenario_file, "scenario": dict(scenario),
+            "seed": scenario["seed"], "python": sys.version.split()[0], "platform": platform.platform(),
+            "packages": package_versions(), "source_revision": source_revision(),
+            "artifacts": {"trajectories": {}, "references": {}, "tracking": {}},
+        }
+        self.write()
+
+    def add(self, kind: str, name: str | None, relpath: str) -> None:
+        if name is None:
+            self.data["artifacts"][kind] = relpath
+        else:
+            self.data["artifacts"][kind][name] = relpath
+        self.write()
+
+    def finish(self, status: str, **extra: Any) -> None:
+        self.data["status"] = status
+        self.data["finished"] = dt.datetime.now().astimezone().isoformat(timespec="seconds")
+        self.data.update(extra)
+        self.write()
+
+    def write(self) -> None:
+        artifacts.write_json_atomic(self.path, self.data)
+
+
+def run_scenario(scenario: Mapping[str, Any], runs_dir: str | os.PathLike = "runs", *,
+                 scenario_file: str | None = None, reporter: Reporter | None = None,
+                 spawn: bool = False, run_dir: str | os.PathLike | None = None) -> dict[str, Any]:
+    """Run a validated scenario; returns ``{"run_dir", "metrics", "passed"}``.
+
+    Writes into a new directory under ``runs_dir`` (or into the existing empty ``run_dir``).
+    On an error the manifest's status becomes ``"failed"`` (with the message) and the error
+    is raised again; files already written stay complete (each is written atomically).
+    """
+    from .recording import RunRecording
+
+    reporter = reporter or Silent()
+    directory = Path(run_dir) if run_dir is not None else new_run_dir(runs_dir, scenario["name"])
+    directory.mkdir(parents=True, exist_ok=True)
+    manifest = _Manifest(directory, scenario, scenario_file)
+    metrics: dict[str, Any] = {"scenario": scenario["name"], "task": scenario["task"], "cases": {}, "checks": []}
+    try:
+        with RunRecording(directory / artifacts.RECORDING, spawn=spawn,
+                          recording_name=directory.name) as recording:
+            manifest.add("recording", None, artifacts.RECORDING)
+            _run(scenario, directory, manifest, metrics, recording, reporter)
+            recording.log_text("summary", format_summary(metrics))
+            recording.send_blueprint()
+    except BaseException as exc:
+        manifest.finish("failed", error=f"{type(exc).__name__}: {exc}")
+        raise
+    metrics["passed"] = all(check["passed"] for check in metrics["checks"])
+    artifacts.write_json_atomic(directory / artifacts.METRICS, metrics)
+    manifest.add("metrics", None, artifacts.METRICS)
+    manifest.finish("complete", passed=metrics["passed"])
+    return {"run_dir": directory, "metrics": metrics, "passed": metrics["passed"]}
+
+
+def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metrics: dict[str, Any],
+         recording: Any, reporter: Reporter) -> None:
+    seed = scenario["seed"]
+    references: dict[str, stages.Reference] = {}
+    demo_stats = None
+    if scenario["task"] != "circle":
+        capture = scenario["capture"]
+        reporter.stage(f"capture: {capture['n_demos'] if capture['source'] == 'simulated' else ''} "
+                       f"{capture['source']} demonstrations for {scenario['task']}")
+        demos = stages.capture(scenario["task"], capture["n_demos"], seed, source=capture["source"],
+                               files=capture["files"], arm=capture["arm"], shape=capture["shape"])
+        demos.save(directory / artifacts.DEMOS)
+        manifest.add("demos", None, artifacts.DEMOS)
+        space = "task" if stages.is_task_space(demos.names) else "joint"
+        recording.log_demos(demos, space=space)
+        if space == "task" and scenario["task"] == "draw":
+            demo_stats = stages.demo_draw_statistics(demos)
+        metrics["demos"] = {"n_demos": demos.n_demos, "names": list(demos.names),
+                            "durations": demos.durations, **(demo_stats or {})}
+
+        fit = scenario["fit"]
+        reporter.stage(f"fit: {fit['method']} on {demos.n_demos} demonstrations x {demos.n_dof} DOF")
+        model, summary = stages.fit(demos, fit["method"], max_components=fit["max_components"],
+                                    n_components=fit["n_components"], n_init=fit["n_init"],
+                                    n_basis=fit["n_basis"], seed=seed)
+        model.save(directory / artifacts.MODEL)
+        manifest.add("model", None, artifacts.MODEL)
+        recording.log_model(model, demos)
+        metrics["fit"] = summary
+
+        targets: list[tuple[str, dict[str, Any]]] = [("reproduction", {})]
+        targets += [(f"retarget-{r['name']}", {k: v for k, v in r.items() if k != "name"})
+                    for r in scenario["retarget"]]
+        (directory / artifacts.TRAJECTORIES).mkdir(exist_ok=True)
+        metrics["trajectories"] = {}
+        for name, kwargs in targets:
+            reporter.stage(f"retarget: {name}" + (f" ({_describe(kwargs)})" if kwargs else " (demonstrated "
+                                                                                            "start and goal)"))
+            reference = stages.retarget(model, **kwargs)
+            references[name] = reference
+            _save_reference(directory, manifest, name, reference, space)
+            recording.log_trajectory(name, reference.motion, space=space)
+            metrics["trajectories"][name] = {"start": reference.start, "goal": reference.goal,
+                                             "duration": reference.motion.duration}
+
+    (directory / artifacts.TRACKING).mkdir(exist_ok=True)
+    for case in scenario["cases"]:
+        reference = references.get(case["trajectory"])
+        label = f"track: {case['name']} ({case['controller']} on {case['env']}, {case['trajectory']})"
+        reporter.stage(label)
+        with reporter.progress(f"  {case['name']}", 1) as update:
+            result = stages.track(reference.joint if reference else None, case["env"],
+                                  controller=case["controller"], payload=case.get("payload"),
+                                  env_options=case["env_options"], duration=case.get("duration"),
+                                  seed=seed, scene_every=SCENE_EVERY, progress=update)
+        relpath = f"{artifacts.TRACKING}/{case['name']}.npz"
+        artifacts.save_tracking(directory / relpath, result)
+        manifest.add("tracking", case["name"], relpath)
+        recording.log_tracking(case["name"], result)
+        recording.log_scene(case["name"], stages._robot_model(case["env"]), result)
+        metrics["cases"][case["name"]] = {**artifacts.tracking_summary(result),
+                                          "trajectory": case["trajectory"]}
+        metrics["checks"] += evaluate_checks(case, result, demo_stats)
+
+
+def _describe(kwargs: Mapping[str, Any]) -> str:
+    return ", ".join(f"{k}={v}" for k, v in kwargs.items())
+
+
+def _save_reference(directory: Path, manifest: _Manifest, name: str, reference: stages.Reference,
+                    space: str) -> None:
+    relpath = f"{artifacts.TRAJECTORIES}/{name}.npz"
+    reference.motion.save(directory / relpath)
+    manifest.add("trajectories", name, relpath)
+    if space == "task":
+        joint_path = f"{artifacts.TRAJECTORIES}/{name}.joint.npz"
+        reference.joint.save(directory / joint_path)
+        manifest.add("references", name, joint_path)
+    else:
+        manifest.add("references", name, relpath)
+
+
+# ----------------------------------------------------------------------------- summary
+def _mrad(values: Any) -> str:
+    return f"{1e3 * float(np.nanmax(values)):.3g}"
+
+
+def summary_rows(metrics: Mapping[str, Any]) -> list[list[str]]:
+    """Rows of the summary table: one per case."""
+    rows = [["case", "controller", "max|e| after 4 s (mrad)", "RMS (mrad)", "violations", "clipped",
+             "task", "checks"]]
+    for name, case in metrics["cases"].items():
+        task = case.get("task", {})
+        if "poured" in task:
+            task_text = f"poured {100 * task['poured']:.0f}%"
+        elif task.get("ink_error") is not None:
+            task_text = f"ink {1e3 * task['ink_error']:.2f} mm"
+        else:
+            task_text = "-"
+        checks = [c for c in metrics["checks"] if c["case"] == name]
+        check_text = ("pass" if all(c["passed"] for c in checks) else "FAIL") if checks else "-"
+        after = [np.nan if v is None else v for v in case["max_abs_error_after_transient"]]
+        rows.append([name, case["controller"], _mrad(after) if np.isfinite(after).any() else "-",
+                     _mrad([np.nan if v is None else v for v in case["rms_error"]]),
+                     str(case["envelope_violations"]), f"{100 * case['clipped_torque_fraction']:.2g}%",
+                     task_text, check_text])
+    return rows
+
+
+def format_summary(metrics: Mapping[str, Any]) -> str:
+    """The summary table as aligned text, with the checks underneath."""
+    rows = summary_rows(metrics)
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    lines = ["  ".join(cell.ljust(width) for cell, width in zip(row, widths, strict=True)).rstrip()
+             for row in rows]
+    lines.insert(1, "  ".join("-" * width for width in widths))
+    if metrics.get("fit"):
+        fit = metrics["fit"]
+        unit = "mm" if fit["units"] == "m" else "mrad"
+        components = f", K per DOF {fit['n_components']}" if fit.get("n_components") else ""
+        lines.append(f"fit: {fit['method']}{components}, fit error "
+                     f"{', '.join(f'{1e3 * e:.3g}' for e in fit['fit_error'])} {unit}")
+    for check in metrics["checks"]:
+        lines.append(f"check {check['case']}.{check['check']}: {check['value']:.4g} vs {check['threshold']:.4g} "
+                     f"-> {'pass' if check['passed'] else 'FAIL'}")
+    return "\n".join(lines)
+

@@ -1,0 +1,354 @@
+"""Scenario files (``scenarios/*.toml``): schema, validation and overrides.
+
+A scenario names one experiment of the paper: where the demonstrations come from, how the
+motion model is fitted, which retargeted motions are made, and which closed-loop runs
+("cases") are executed and checked. Every key is validated; an unknown key, a wrong type or
+an out-of-range value raises :class:`ScenarioError` naming the key (e.g.
+``cases[1].controller``).
+
+Schema (every table and key; defaults in brackets)::
+
+    name = "pour"                  # str, required: run directories are runs/<name>-<time>
+    description = "..."            # str [""]
+    task = "pour"                  # "pour" | "draw" | "circle", required
+    seed = 0                       # int >= 0 [0]: demonstrations, model, environments
+
+    [capture]                      # absent for "circle" (no demonstrations needed)
+    source = "simulated"           # "simulated" | "csv" | "lasa" ["simulated"]
+    n_demos = 5                    # int 1..50 [5] (simulated)
+    files = ["rec1.csv"]           # list of str (csv; relative to the scenario file)
+    arm = "left"                   # "left" | "right" ["left"] (csv)
+    shape = "Sine"                 # str ["Sine"] (lasa: a LASA handwriting shape, placed on the paper)
+
+    [fit]
+    method = "gmm"                 # "gmm" | "lwr" ["gmm"]
+    max_components = 10            # int 1..50 [10]: BIC sweep K = 1..max (gmm)
+    n_components = 0               # int 0..50 [0]: > 0 fixes K instead of BIC (gmm)
+    n_init = 1                     # int 1..20 [1]: k-means++ restarts (gmm)
+    n_basis = 50                   # int 2..500 [50] (lwr)
+
+    [[retarget]]                   # zero or more retargeted motions, each a trajectory named "retarget-<name>"
+    name = "other-cup"             # str, required, [a-z0-9_-]+
+    goal = [q1, ..., q7]           # joint goal (rad), or
+    goal_xyz = [x, y, z]           # tool-point goal (m, base frame; IK keeps the demo goal's orientation), or
+    goal_cup = [x, y, z]           # pour: the final pose turned about the s0 axis to face a cup there (m)
+    start = [q1, ..., q7]          # optional new start (rad)
+    duration = 5.0                 # optional new duration (s, > 0)
+
+    [[cases]]                      # one or more closed-loop runs
+    name = "reproduction"          # str, required, [a-z0-9_-]+, unique
+    trajectory = "reproduction"    # "reproduction" | "retarget-<name>" | "env-default" (the env's own reference)
+    env = "BaxterPour-v0"          # a registered environment [the task's]
+    controller = "rbfnn"           # "rbfnn" | "no-nn" | "computed-torque" ["rbfnn"]
+    payload = 0.94                 # kg >= 0 [the environment's default]
+    duration = 20.0                # s > 0 [the trajectory's duration + the task's settle time; env-default: 20]
+    env_options = { cup_pos = [0.779, 0.019, -0.22] }   # reset options [none]
+    [cases.expect]                 # checks (all optional)
+    poured_min = 0.9               # poured share >= (pour)
+    within_band = true             # every |e| <= delta_inf after the first 4 s (the paper's claim)
+    ink_error_below_demos = true   # ink trace closer to the sinusoid than the demos on average (draw)
+    smoother_than_demos = true     # lower mean squared jerk of the drawn path than the demos (draw)
+
+Overrides (``baxter-lfd run --set KEY=VALUE``): a dotted key (``capture.n_demos``,
+``cases.0.duration``, ``cases.*.duration`` for every case) and a TOML value (``3``, ``2.5``,
+``"lwr"``, ``[0.7, 0.3, -0.22]``), applied before validation.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import re
+import tomllib
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from dmp_pipeline.errors import InvalidInputError
+
+TASKS = ("pour", "draw", "circle")
+SOURCES = ("simulated", "csv", "lasa")
+METHODS = ("gmm", "lwr")
+CONTROLLERS = ("rbfnn", "no-nn", "computed-torque")
+#: Default environment of each task.
+TASK_ENVS = {"pour": "BaxterPour-v0", "draw": "BaxterDraw-v0", "circle": "BaxterTrack-v0"}
+#: Duration of an "env-default" case when none is given (s): five circle periods.
+ENV_DEFAULT_DURATION = 20.0
+_NAME = re.compile(r"^[a-z0-9][a-z0-9_-]*$")
+
+_TOP = ("name", "description", "task", "seed", "capture", "fit", "retarget", "cases")
+_CAPTURE = ("source", "n_demos", "files", "arm", "shape")
+_FIT = ("method", "max_components", "n_components", "n_init", "n_basis")
+_RETARGET = ("name", "goal", "goal_xyz", "goal_cup", "start", "duration")
+_CASE = ("name", "trajectory", "env", "controller", "payload", "duration", "env_options", "expect")
+_EXPECT = ("poured_min", "within_band", "ink_error_below_demos", "smoother_than_demos")
+
+
+class ScenarioError(InvalidInputError):
+    """An invalid scenario file; the message names the file and the key."""
+
+
+def _type_name(value: object) -> str:
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string", list: "a list",
+            dict: "a table"}.get(type(value), type(value).__name__)
+
+
+class _Checker:
+    """Validation helpers that name the offending key."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, key: str, message: str) -> None:
+        raise ScenarioError(f"{self.source}: {key}: {message}")
+
+    def table(self, key: str, value: object, allowed: Sequence[str]) -> dict:
+        if not isinstance(value, Mapping):
+            self.fail(key, f"must be a table, got {_type_name(value)}")
+        unknown = [k for k in value if k not in allowed]
+        if unknown:
+            where = f"{key}." if key else ""
+            raise ScenarioError(f"{self.source}: {where}{unknown[0]}: unknown key (allowed: {', '.join(allowed)})")
+        return dict(value)
+
+    def string(self, key: str, value: object, choices: Sequence[str] | None = None,
+               pattern: re.Pattern | None = None) -> str:
+        if not isinstance(value, str):
+            self.fail(key, f"must be a string, got {_type_name(value)}")
+        if choices is not None and value not in choices:
+            self.fail(key, f"must be one of {', '.join(choices)}, got {value!r}")
+        if pattern is not None and not pattern.match(value):
+            self.fail(key, f"must be lower-case letters, digits, '-' or '_', got {value!r}")
+        return value
+
+    def integer(self, key: str, value: object, low: int, high: int) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(key, f"must be an integer, got {_type_name(value)}")
+        if not low <= value <= high:
+            self.fail(key, f"must be in [{low}, {high}], got {value}")
+        return value
+
+    def number(self, key: str, value: object, low: float = -math.inf, high: float = math.inf,
+               low_open: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            self.fail(key, f"must be a number, got {_type_name(value)}")
+        value = float(value)
+        if not math.isfinite(value) or value < low or value > high or (low_open and value == low):
+            bound = f"> {low:g}" if low_open else f"in [{low:g}, {high:g}]"
+            self.fail(key, f"must be {bound}, got {value:g}")
+        return value
+
+    def boolean(self, key: str, value: object) -> bool:
+        if not isinstance(value, bool):
+            self.fail(key, f"must be true or false, got {_type_name(value)}")
+        return value
+
+    def vector(self, key: str, value: object, size: int) -> list[float]:
+        if not isinstance(value, list) or len(value) != size:
+            got = f"{len(value)} values" if isinstance(value, list) else _type_name(value)
+            self.fail(key, f"must be a list of {size} numbers, got {got}")
+        return [self.number(f"{key}[{i}]", v) for i, v in enumerate(value)]
+
+
+def _capture(check: _Checker, raw: object, base: Path | None) -> dict[str, Any]:
+    table = check.table("capture", raw, _CAPTURE)
+    out: dict[str, Any] = {"source": check.string("capture.source", table.get("source", "simulated"), SOURCES)}
+    out["n_demos"] = check.integer("capture.n_demos", table.get("n_demos", 5), 1, 50)
+    out["arm"] = check.string("capture.arm", table.get("arm", "left"), ("left", "right"))
+    out["shape"] = check.string("capture.shape", table.get("shape", "Sine"))
+    files = table.get("files", [])
+    if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+        check.fail("capture.files", "must be a list of file names")
+    if out["source"] == "csv" and not files:
+        check.fail("capture.files", "source 'csv' needs at least one file")
+    out["files"] = [str((base / f) if base is not None and not Path(f).is_absolute() else Path(f)) for f in files]
+    return out
+
+
+def _fit(check: _Checker, raw: object) -> dict[str, Any]:
+    table = check.table("fit", raw, _FIT)
+    return {"method": check.string("fit.method", table.get("method", "gmm"), METHODS),
+            "max_components": check.integer("fit.max_components", table.get("max_components", 10), 1, 50),
+            "n_components": check.integer("fit.n_components", table.get("n_components", 0), 0, 50),
+            "n_init": check.integer("fit.n_init", table.get("n_init", 1), 1, 20),
+            "n_basis": check.integer("fit.n_basis", table.get("n_basis", 50), 2, 500)}
+
+
+def _retarget(check: _Checker, index: int, raw: object, task: str) -> dict[str, Any]:
+    key = f"retarget[{index}]"
+    table = check.table(key, raw, _RETARGET)
+    if "name" not in table:
+        check.fail(f"{key}.name", "is required")
+    out: dict[str, Any] = {"name": check.string(f"{key}.name", table["name"], pattern=_NAME)}
+    goals = [g for g in ("goal", "goal_xyz", "goal_cup") if g in table]
+    if len(goals) > 1:
+        check.fail(key, f"give one of goal, goal_xyz, goal_cup, not {' and '.join(goals)}")
+    if "goal" in table:
+        out["goal"] = check.vector(f"{key}.goal", table["goal"], 7 if task != "draw" else 3)
+    if "goal_xyz" in table:
+        out["goal_xyz"] = check.vector(f"{key}.goal_xyz", table["goal_xyz"], 3)
+    if "goal_cup" in table:
+        if task != "pour":
+            check.fail(f"{key}.goal_cup", "is only for the pour task")
+        out["goal_cup"] = check.vector(f"{key}.goal_cup", table["goal_cup"], 3)
+    if "start" in table:
+        out["start"] = check.vector(f"{key}.start", table["start"], 7 if task != "draw" else 3)
+    if "duration" in table:
+        out["duration"] = check.number(f"{key}.duration", table["duration"], 0.0, 600.0, low_open=True)
+    return out
+
+
+def _case(check: _Checker, index: int, raw: object, task: str, trajectories: Sequence[str]) -> dict[str, Any]:
+    key = f"cases[{index}]"
+    table = check.table(key, raw, _CASE)
+    if "name" not in table:
+        check.fail(f"{key}.name", "is required")
+    out: dict[str, Any] = {"name": check.string(f"{key}.name", table["name"], pattern=_NAME)}
+    default_trajectory = "env-default" if task == "circle" else "reproduction"
+    out["trajectory"] = check.string(f"{key}.trajectory", table.get("trajectory", default_trajectory),
+                                     ["env-default", *trajectories])
+    out["env"] = check.string(f"{key}.env", table.get("env", TASK_ENVS[task]))
+    out["controller"] = check.string(f"{key}.controller", table.get("controller", "rbfnn"), CONTROLLERS)
+    if "payload" in table:
+        out["payload"] = check.number(f"{key}.payload", table["payload"], 0.0, 10.0)
+    if "duration" in table:
+        out["duration"] = check.number(f"{key}.duration", table["duration"], 0.0, 600.0, low_open=True)
+    options = check.table(f"{key}.env_options", table.get("env_options", {}), _any_keys(table.get("env_options")))
+    out["env_options"] = options
+    expect = check.table(f"{key}.expect", table.get("expect", {}), _EXPECT)
+    checks: dict[str, Any] = {}
+    if "poured_min" in expect:
+        checks["poured_min"] = check.number(f"{key}.expect.poured_min", expect["poured_min"], 0.0, 1.0)
+    for name in ("within_band", "ink_error_below_demos", "smoother_than_demos"):
+        if name in expect:
+            checks[name] = check.boolean(f"{key}.expect.{name}", expect[name])
+    out["expect"] = checks
+    return out
+
+
+def _any_keys(value: object) -> tuple[str, ...]:
+    return tuple(value) if isinstance(value, Mapping) else ()
+
+
+def validate_scenario(raw: Mapping[str, Any], source: str = "<scenario>",
+                      base: Path | None = None) -> dict[str, Any]:
+    """The validated scenario with every default filled in (a new dict).
+
+    ``source`` names the file in messages; ``base`` is the directory relative file names
+    (``capture.files``) are resolved against. Raises :class:`ScenarioError`.
+    """
+    check = _Checker(source)
+    table = check.table("", raw, _TOP)
+    for required in ("name", "task"):
+        if required not in table:
+            check.fail(required, "is required")
+    task = check.string("task", table["task"], TASKS)
+    out: dict[str, Any] = {"name": check.string("name", table["name"], pattern=_NAME),
+                           "description": check.string("description", table.get("description", "")),
+                           "task": task,
+                           "seed": check.integer("seed", table.get("seed", 0), 0, 2 ** 32 - 1)}
+    if task == "circle":
+        for section in ("capture", "fit", "retarget"):
+            if section in table:
+                check.fail(section, "the circle task tracks the environment's own reference: "
+                                    "no capture, fit or retarget")
+        out["capture"], out["fit"], out["retarget"] = None, None, []
+    else:
+        out["capture"] = _capture(check, table.get("capture", {}), base)
+        out["fit"] = _fit(check, table.get("fit", {}))
+        retargets = table.get("retarget", [])
+        if not isinstance(retargets, list):
+            check.fail("retarget", "must be an array of tables ([[retarget]])")
+        out["retarget"] = [_retarget(check, i, r, task) for i, r in enumerate(retargets)]
+        names = [r["name"] for r in out["retarget"]]
+        if len(set(names)) != len(names):
+            check.fail("retarget", f"names must be unique, got {names}")
+    cases = table.get("cases", [])
+    if not isinstance(cases, list) or not cases:
+        check.fail("cases", "needs at least one [[cases]] table")
+    trajectories = (["reproduction", *(f"retarget-{r['name']}" for r in out["retarget"])] if task != "circle"
+                    else [])
+    out["cases"] = [_case(check, i, c, task, trajectories) for i, c in enumerate(cases)]
+    names = [c["name"] for c in out["cases"]]
+    if len(set(names)) != len(names):
+        check.fail("cases", f"names must be unique, got {names}")
+    return out
+
+
+def _parse_override(text: str) -> tuple[list[str], Any]:
+    key, sep, value = text.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ScenarioError(f"--set {text!r}: expected KEY=VALUE, e.g. capture.n_demos=3")
+    try:
+        parsed = tomllib.loads(f"v = {value.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        parsed = value.strip()                          # a bare word: a string
+    return key.split("."), parsed
+
+
+def _assign(node: Any, path: list[str], value: Any, text: str) -> None:
+    head, rest = path[0], path[1:]
+    if isinstance(node, list):
+        if head == "*":
+            targets = range(len(node))
+        elif head.isdigit() and int(head) < len(node):
+            targets = [int(head)]
+        else:
+            raise ScenarioError(f"--set {text!r}: no list entry {head!r} (have 0..{len(node) - 1} or *)")
+        for index in targets:
+            if rest:
+                _assign(node[index], rest, value, text)
+            else:
+                node[index] = value
+        return
+    if not isinstance(node, dict):
+        raise ScenarioError(f"--set {text!r}: {head!r} is not inside a table")
+    if rest:
+        node.setdefault(head, {})
+        _assign(node[head], rest, value, text)
+    else:
+        node[head] = value
+
+
+def apply_overrides(raw: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
+    """A deep copy of the raw scenario with ``KEY=VALUE`` overrides applied (see the module docstring)."""
+    out = copy.deepcopy(dict(raw))
+    for text in overrides:
+        path, value = _parse_override(text)
+        _assign(out, path, value, text)
+    return out
+
+
+def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """Read, override and validate a scenario file. Raises :class:`ScenarioError`."""
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: no such scenario file")
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{path}: cannot read ({exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+    return validate_scenario(apply_overrides(raw, overrides), str(path), path.parent)
+
+
+def scenario_dir() -> Path:
+    """The directory of the bundled scenarios (``scenarios/`` next to the ``cli`` package)."""
+    return Path(__file__).resolve().parent.parent / "scenarios"
+
+
+def find_scenario(name_or_path: str | None) -> Path:
+    """A scenario path: an existing file, or a bundled scenario's name (``pour``, ``pour.toml``);
+    None gives the default scenario (pouring)."""
+    if name_or_path is None:
+        return scenario_dir() / "pour.toml"
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    bundled = scenario_dir() / (path.name if path.suffix == ".toml" else f"{path.name}.toml")
+    if path.parent == Path(".") and bundled.is_file():
+        return bundled
+    available = ", ".join(sorted(p.stem for p in scenario_dir().glob("*.toml")))
+    raise ScenarioError(f"{name_or_path}: no such scenario file (bundled scenarios: {available})")

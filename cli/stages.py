@@ -1,0 +1,297 @@
+"""The pipeline's stages as plain functions: capture -> fit -> retarget -> track.
+
+The click commands (:mod:`cli.main`) and the scenario runner (:mod:`cli.run`) are thin
+layers over these; each stage is usable from Python too::
+
+    from cli import stages
+    demos = stages.capture("pour", n_demos=5, seed=0)
+    model, summary = stages.fit(demos)
+    reference = stages.retarget(model, goal_cup=(0.779, 0.019, -0.22))
+    metrics = stages.track(reference.joint, "BaxterPour-v0", env_options={"cup_pos": [0.779, 0.019, -0.22]})
+
+Spaces: pouring demonstrations are joint angles (7 DOF, rad); drawing demonstrations are
+tool-point positions (3 DOF named x, y, z, m, base frame), as the paper models the drawing
+in task space. A task-space motion is turned into a joint reference by IK with the gripper
+pointing down (:func:`envs.tasks.draw.task_to_joint_reference`).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from dmp_pipeline import GMMDMP, LWRDMP, DemoSet, Trajectory
+from dmp_pipeline.errors import InvalidInputError
+from dmp_pipeline.models import DMPModel
+
+#: DOF names of a task-space (tool-point) motion.
+TASK_SPACE_NAMES = ("x", "y", "z")
+#: Sample interval of generated trajectories (s): the environments' 1 kHz control step.
+TRAJECTORY_DT = 0.001
+#: Upper bound added to a trajectory's duration for a closed-loop run (s); the environment
+#: ends the episode itself after the reference plus its task's settle time.
+SETTLE_BOUND = 5.0
+
+
+class StageError(InvalidInputError):
+    """A stage cannot run with the given inputs (the message says why)."""
+
+
+def is_task_space(names: Sequence[str]) -> bool:
+    """Whether DOF names are a tool-point path (x, y, z)."""
+    return tuple(names) == TASK_SPACE_NAMES
+
+
+# ----------------------------------------------------------------------------- capture
+def capture(task: str, n_demos: int = 5, seed: int = 0, *, source: str = "simulated",
+            files: Sequence[str] = (), arm: str = "left", shape: str = "Sine") -> DemoSet:
+    """Demonstrations for ``task`` (``"pour"`` or ``"draw"``).
+
+    ``source``: ``"simulated"`` (kinesthetic demonstrations in the simulator, seeded:
+    pouring gives joint angles, drawing tool-point positions), ``"csv"`` (Baxter SDK
+    ``joint_recorder`` files, one demonstration each, joint angles of ``arm``) or
+    ``"lasa"`` (the LASA handwriting ``shape`` placed on the drawing paper, tool-point
+    positions).
+    """
+    if source == "csv":
+        if not files:
+            raise StageError("capture from CSV needs at least one file")
+        return DemoSet.from_csv(list(files), arm=arm)
+    if source == "lasa":
+        from envs.demos_draw import lasa_draw_demonstrations
+
+        try:
+            return lasa_draw_demonstrations(shape)
+        except KeyError:
+            from dmp_pipeline.demos import lasa_shape_names
+
+            raise StageError(f"unknown LASA shape {shape!r} (known: {', '.join(lasa_shape_names())})") from None
+    if source != "simulated":
+        raise StageError(f"capture source must be simulated, csv or lasa, got {source!r}")
+    if isinstance(n_demos, bool) or not isinstance(n_demos, int) or n_demos < 1:
+        raise StageError(f"the number of demonstrations must be an integer >= 1, got {n_demos!r}")
+    if task == "pour":
+        from envs.demos_pour import pour_demonstrations
+
+        return pour_demonstrations(n_demos, seed=seed)
+    if task == "draw":
+        from envs.demos_draw import draw_demonstrations
+
+        return draw_demonstrations(n_demos, seed=seed)[1]
+    raise StageError(f"simulated demonstrations exist for the tasks pour and draw, got {task!r}")
+
+
+# ----------------------------------------------------------------------------- fit
+def make_model(method: str = "gmm", *, max_components: int = 10, n_components: int = 0, n_init: int = 1,
+               n_basis: int = 50, seed: int = 0) -> DMPModel:
+    """An unfitted GMM-DMP (``n_components`` 0: BIC over 1..``max_components``) or LWR-DMP."""
+    if method == "gmm":
+        return GMMDMP(max_components=max_components, n_components=n_components or None, n_init=n_init,
+                      random_state=seed)
+    if method == "lwr":
+        return LWRDMP(n_basis=n_basis)
+    raise StageError(f"method must be gmm or lwr, got {method!r}")
+
+
+def reproduction_errors(model: DMPModel, demos: DemoSet) -> np.ndarray:
+    """RMS error (DOF units) per DOF between each demonstration and the model's rollout with
+    that demonstration's start, goal and duration, averaged over the demonstrations, (n_dof,)."""
+    errors = []
+    for t, q in zip(demos.times, demos.positions, strict=True):
+        rollout = model.rollout(start=q[0], goal=q[-1], duration=float(t[-1] - t[0]), dt=TRAJECTORY_DT)
+        resampled = np.column_stack([np.interp(t - t[0], rollout.t, rollout.q[:, d]) for d in range(q.shape[1])])
+        errors.append(np.sqrt(np.mean((resampled - q) ** 2, axis=0)))
+    return np.mean(errors, axis=0)
+
+
+def fit(demos: DemoSet, method: str = "gmm", *, max_components: int = 10, n_components: int = 0,
+        n_init: int = 1, n_basis: int = 50, seed: int = 0) -> tuple[DMPModel, dict[str, Any]]:
+    """Fit a motion model to ``demos``; returns it and a summary: ``names``, ``n_components``
+    per DOF (gmm; BIC's choice), ``fit_error`` per DOF (:func:`reproduction_errors`),
+    ``units`` and the hyper-parameters."""
+    model = make_model(method, max_components=max_components, n_components=n_components, n_init=n_init,
+                       n_basis=n_basis, seed=seed).fit(demos)
+    task = is_task_space(demos.names)
+    summary: dict[str, Any] = {
+        "method": method, "names": list(demos.names), "units": "m" if task else "rad",
+        "space": "task" if task else "joint", "n_demos": demos.n_demos,
+        "n_components": ([int(k) for k in np.atleast_1d(model.n_components_)] if method == "gmm" else None),
+        "fit_error": reproduction_errors(model, demos).tolist(),
+        "params": {k: v for k, v in model.get_params().items() if isinstance(v, (int, float, str, type(None)))},
+    }
+    return model, summary
+
+
+# ----------------------------------------------------------------------------- retarget
+@dataclass(frozen=True)
+class Reference:
+    """A generated motion: ``motion`` in the model's space and ``joint``, the joint reference
+    (7 DOF, rad; the same object for a joint-space model)."""
+
+    motion: Trajectory
+    joint: Trajectory
+    goal: np.ndarray
+    start: np.ndarray
+
+
+@functools.lru_cache(maxsize=4)
+def _robot_model(env_id: str | None = None):
+    """The MuJoCo model used for IK: an environment's (its tool site), or the bare robot's."""
+    if env_id is None:
+        from envs.robot import BaxterConfig, build_model
+
+        return build_model(BaxterConfig())
+    import gymnasium as gym
+
+    import envs  # noqa: F401  (registers the environments)
+
+    env = gym.make(env_id)
+    try:
+        return env.unwrapped.model
+    finally:
+        env.close()
+
+
+def tool_pose(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Forward kinematics of the tool point: position (3,) m and rotation (3, 3), base frame."""
+    import mujoco
+
+    from envs.robot import TOOL_SITE, get_handles
+
+    model = _robot_model()
+    data = mujoco.MjData(model)
+    handles = get_handles(model)
+    data.qpos[handles.qpos_adr] = q
+    mujoco.mj_kinematics(model, data)
+    site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, TOOL_SITE)
+    return data.site_xpos[site].copy(), data.site_xmat[site].reshape(3, 3).copy()
+
+
+def _vector(name: str, value: Sequence[float] | None, size: int) -> np.ndarray | None:
+    if value is None:
+        return None
+    array = np.asarray(value, dtype=float)
+    if array.shape != (size,):
+        raise StageError(f"{name} must have {size} values, got {array.size}")
+    if not np.all(np.isfinite(array)):
+        raise StageError(f"{name} contains NaN or inf")
+    return array
+
+
+def joint_goal_for_xyz(model: DMPModel, xyz: Sequence[float]) -> np.ndarray:
+    """Joint goal (7,) rad placing the tool point at ``xyz`` (m, base frame) with the
+    orientation of the demonstrated goal, by IK started from that goal."""
+    from envs.robot import UnreachableTargetError, solve_pose
+
+    target = _vector("goal-xyz", xyz, 3)
+    _, rotation = tool_pose(model.goal_)
+    try:
+        solution = solve_pose(_robot_model(), target, rotation, q_init=np.asarray(model.goal_, dtype=float))
+    except UnreachableTargetError:
+        raise StageError(f"goal-xyz {target.tolist()} is out of reach with the demonstrated goal's "
+                         f"orientation") from None
+    return solution.qpos
+
+
+def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Sequence[float] | None = None,
+             goal_xyz: Sequence[float] | None = None, goal_cup: Sequence[float] | None = None,
+             duration: float | None = None, ik_env: str = "BaxterDraw-v0") -> Reference:
+    """Roll the model out with a new start, goal and/or duration (eqs. 1-5: spatial and
+    temporal scaling) and return the motion and its joint reference.
+
+    Goals: ``goal`` in the model's space (7 rad or x, y, z m); ``goal_xyz`` (m) the tool-point
+    goal (joint-space models: IK with the demonstrated goal's orientation; task-space models:
+    the goal itself); ``goal_cup`` (m, pour): the demonstrated final pose turned about the s0
+    axis to face a cup there (:func:`envs.tasks.pour.retarget_goal`). A task-space motion is
+    turned into joints by IK in ``ik_env``'s model (gripper down).
+    """
+    n = model.n_dof_
+    task = is_task_space(model.names_)
+    given = [name for name, value in (("goal", goal), ("goal-xyz", goal_xyz), ("goal-cup", goal_cup))
+             if value is not None]
+    if len(given) > 1:
+        raise StageError(f"give one goal, not {' and '.join(given)}")
+    new_goal = _vector("goal", goal, n)
+    if goal_xyz is not None:
+        new_goal = _vector("goal-xyz", goal_xyz, 3) if task else joint_goal_for_xyz(model, goal_xyz)
+    if goal_cup is not None:
+        if task or n != 7:
+            raise StageError("goal-cup needs a joint-space pouring model (7 joints)")
+        from envs.tasks.pour import retarget_goal
+
+        new_goal = retarget_goal(model.goal_, _vector("goal-cup", goal_cup, 3))
+    new_start = _vector("start", start, n)
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise StageError(f"duration must be a number of s > 0, got {duration!r}")
+    motion = model.rollout(start=new_start, goal=new_goal, duration=duration, dt=TRAJECTORY_DT)
+    if task:
+        from envs.robot import UnreachableTargetError
+        from envs.tasks.draw import task_to_joint_reference
+
+        try:
+            joint = task_to_joint_reference(_robot_model(ik_env), motion)
+        except UnreachableTargetError as exc:
+            raise StageError(f"the retargeted tool path is out of reach: {exc}") from None
+    elif n == 7:
+        joint = motion
+    else:
+        raise StageError(f"a joint reference needs 7 joints or a task-space (x, y, z) model, got {n} DOF")
+    return Reference(motion, joint, motion.q[-1].copy(), motion.q[0].copy())
+
+
+# ----------------------------------------------------------------------------- track
+def track(trajectory: Trajectory | None, env_id: str, *, controller: str = "rbfnn", payload: float | None = None,
+          env_options: Mapping[str, Any] | None = None, duration: float | None = None, seed: int = 0,
+          scene_every: float | None = 0.05,
+          progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+    """Execute a joint reference with a controller in an environment and measure it.
+
+    ``trajectory`` None tracks the environment's own reference (e.g. the circle) for
+    ``duration`` s (default 20). Otherwise the episode runs until the environment ends it
+    (the reference plus the task's settle time) unless ``duration`` is shorter. Returns
+    :func:`dmp_pipeline.control.evaluate_tracking`'s metrics (with ``task_info``, the task's
+    own end-of-episode numbers: poured share, ink error) plus, for drawing runs,
+    ``drawn_jerk`` (mean squared jerk of the tool's x-y path, m^2/s^6).
+    """
+    import gymnasium as gym
+
+    import envs  # noqa: F401  (registers the environments)
+    from dmp_pipeline.control import evaluate_tracking
+
+    if env_id not in gym.registry:
+        raise StageError(f"unknown environment {env_id!r} (registered: {', '.join(envs.ENVIRONMENTS)})")
+    options = dict(env_options or {})
+    if payload is not None:
+        if not (math.isfinite(payload) and payload >= 0):
+            raise StageError(f"payload must be a number of kg >= 0, got {payload!r}")
+        options["payload_mass"] = float(payload)
+    if trajectory is not None:
+        if trajectory.n_dof != 7:
+            raise StageError(f"a joint reference needs 7 joints, got {trajectory.n_dof}")
+        options["reference"] = trajectory
+        limit = trajectory.duration + SETTLE_BOUND
+        duration = limit if duration is None else min(float(duration), limit)
+    elif duration is None:
+        duration = 20.0
+    metrics = evaluate_tracking(env_id, "rbfnn" if controller is None else controller, duration=duration,
+                                seed=seed, env_options=options, scene_every=scene_every, progress=progress)
+    if "ink" in metrics["task_info"]:
+        from envs.tasks.draw import mean_squared_jerk
+
+        t, tool = np.asarray(metrics["t"]), np.asarray(metrics["tool_pos"])
+        metrics["task_info"]["drawn_jerk"] = mean_squared_jerk(t, tool[:, :2]) if len(t) > 10 else float("nan")
+    return metrics
+
+
+def demo_draw_statistics(demos: DemoSet) -> dict[str, float]:
+    """Mean ink error (m) and mean squared jerk (m^2/s^6) of task-space drawing demonstrations."""
+    from envs.tasks.draw import mean_squared_jerk, path_error
+
+    return {"demo_ink_error": float(np.mean([path_error(q) for q in demos.positions])),
+            "demo_jerk": float(np.mean([mean_squared_jerk(t, q[:, :2])
+                                        for t, q in zip(demos.times, demos.positions, strict=True)]))}

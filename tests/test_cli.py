@@ -1,0 +1,292 @@
+"""The ``baxter-lfd`` command line: click's CliRunner for the commands and every error case,
+and real subprocesses of the installed console script and of ``python -m cli``."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from cli.main import cli, parse_env_option
+from dmp_pipeline import DemoSet, Trajectory
+from dmp_pipeline.models import DMPModel
+
+COMMANDS = ("envs", "capture", "fit", "retarget", "track", "run", "report")
+SCRIPT = Path(sys.executable).parent / "baxter-lfd"
+
+
+def invoke(*args: str, cwd: Path | None = None):
+    runner = CliRunner()
+    if cwd is None:
+        return runner.invoke(cli, list(args), catch_exceptions=False)
+    old = Path.cwd()
+    os.chdir(cwd)
+    try:
+        return runner.invoke(cli, list(args), catch_exceptions=False)
+    finally:
+        os.chdir(old)
+
+
+@pytest.fixture(scope="module")
+def pour_files(tmp_path_factory):
+    """demos.npz (2 simulated pours), model.npz, traj.npz (retargeted to the other cup) made by the CLI."""
+    root = tmp_path_factory.mktemp("cli")
+    result = invoke("capture", "pour", "-n", "2", "--seed", "1", "-o", str(root / "demos.npz"), "--json")
+    assert result.exit_code == 0, result.output
+    captured = json.loads(result.stdout)
+    result = invoke("fit", str(root / "demos.npz"), "-o", str(root / "model.npz"), "--max-components", "6",
+                    "--json")
+    assert result.exit_code == 0, result.output
+    fitted = json.loads(result.stdout)
+    result = invoke("retarget", str(root / "model.npz"), "-o", str(root / "traj.npz"),
+                    "--goal-cup", "0.779,0.019,-0.22", "--json")
+    assert result.exit_code == 0, result.output
+    return {"root": root, "capture": captured, "fit": fitted, "retarget": json.loads(result.stdout)}
+
+
+# ----------------------------------------------------------------------------- help and envs
+@pytest.mark.parametrize("command", COMMANDS)
+def test_every_command_has_help_saying_what_it_reads_writes_and_an_example(command):
+    result = invoke(command, "--help")
+    assert result.exit_code == 0
+    text = result.output
+    assert "Example" in text and "Reads" in text and "Writes" in text, text
+
+
+def test_group_help_and_version():
+    result = invoke("--help")
+    assert result.exit_code == 0
+    for command in COMMANDS:
+        assert command in result.output
+    version = invoke("--version")
+    assert version.exit_code == 0 and "baxter-lfd" in version.output
+
+
+def test_envs_lists_every_registered_environment_one_line_each():
+    import envs
+
+    result = invoke("envs")
+    assert result.exit_code == 0
+    lines = result.output.strip().splitlines()
+    assert [line.split()[0] for line in lines] == list(envs.ENVIRONMENTS)
+    data = json.loads(invoke("envs", "--json").stdout)
+    assert [row["id"] for row in data["environments"]] == list(envs.ENVIRONMENTS)
+
+
+# ----------------------------------------------------------------------------- the chain
+def test_capture_writes_a_demo_set(pour_files):
+    demos = DemoSet.load(pour_files["root"] / "demos.npz")
+    assert demos.n_demos == 2 and demos.n_dof == 7
+    assert pour_files["capture"]["space"] == "joint" and pour_files["capture"]["n_demos"] == 2
+
+
+def test_fit_reports_k_per_dof_and_the_fit_error(pour_files):
+    fitted = pour_files["fit"]
+    model = DMPModel.load(pour_files["root"] / "model.npz")
+    assert fitted["n_components"] == [int(k) for k in model.n_components_]
+    assert all(1 <= k <= 6 for k in fitted["n_components"])
+    assert len(fitted["fit_error"]) == 7 and all(0 < e < 0.1 for e in fitted["fit_error"])
+
+
+def test_fit_text_output_is_a_table(pour_files, tmp_path):
+    result = invoke("fit", str(pour_files["root"] / "demos.npz"), "-o", str(tmp_path / "m.npz"),
+                    "--method", "lwr", "-q")
+    assert result.exit_code == 0, result.output
+    assert "fit error (mrad)" in result.stdout and "left_s0" in result.stdout
+    assert result.stderr == ""                                   # --quiet
+
+
+def test_retarget_moves_the_goal_to_face_the_other_cup(pour_files):
+    model = DMPModel.load(pour_files["root"] / "model.npz")
+    trajectory = Trajectory.load(pour_files["root"] / "traj.npz")
+    from envs.tasks.pour import OTHER_CUP, retarget_goal
+
+    np.testing.assert_allclose(trajectory.q[-1], retarget_goal(model.goal_, OTHER_CUP), atol=1e-9)
+    assert pour_files["retarget"]["duration"] == pytest.approx(model.duration_, abs=1e-3)
+
+
+def test_retarget_with_a_cartesian_goal_and_a_new_duration(pour_files, tmp_path):
+    from cli.stages import tool_pose
+
+    model = DMPModel.load(pour_files["root"] / "model.npz")
+    position, rotation = tool_pose(model.goal_)
+    target = position + np.array([0.0, -0.05, 0.03])
+    out = tmp_path / "xyz.npz"
+    result = invoke("retarget", str(pour_files["root"] / "model.npz"), "-o", str(out), "--goal-xyz",
+                    ",".join(f"{v:.6f}" for v in target), "--duration", "3.5", "-q")
+    assert result.exit_code == 0, result.output
+    trajectory = Trajectory.load(out)
+    assert trajectory.duration == pytest.approx(3.5)
+    reached, reached_rotation = tool_pose(trajectory.q[-1])
+    np.testing.assert_allclose(reached, target, atol=1e-4)
+    np.testing.assert_allclose(reached_rotation, rotation, atol=1e-3)
+
+
+def test_track_pours_the_retargeted_motion_into_the_other_cup_and_logs_it(pour_files, tmp_path):
+    metrics_path, rrd = tmp_path / "metrics.json", tmp_path / "track.rrd"
+    series = tmp_path / "series.npz"
+    result = invoke("track", str(pour_files["root"] / "traj.npz"), "--env", "BaxterPour-v0",
+                    "--env-option", "cup_pos=0.779,0.019,-0.22", "--controller", "rbfnn", "-o", str(metrics_path),
+                    "--rerun", str(rrd), "--series", str(series), "--json")
+    assert result.exit_code == 0, result.output
+    metrics = json.loads(metrics_path.read_text())
+    assert metrics == json.loads(result.stdout)
+    assert metrics["task"]["poured"] >= 0.9
+    assert metrics["controller"] == "rbfnn" and len(metrics["max_abs_error"]) == 7
+    assert metrics["envelope_violations"] == 0 and metrics["clipped_torque_fraction"] == 0.0
+    assert rrd.stat().st_size > 0
+    from cli.artifacts import load_tracking
+
+    assert load_tracking(series)["q"].shape[1] == 7
+
+
+def test_track_without_a_trajectory_tracks_the_circle_with_a_payload(tmp_path):
+    out = tmp_path / "circle.json"
+    result = invoke("track", "--env", "BaxterTrack-v0", "--payload", "0.5", "--controller", "no-nn",
+                    "--duration", "0.5", "-o", str(out), "-q")
+    assert result.exit_code == 0, result.output
+    metrics = json.loads(out.read_text())
+    assert metrics["payload_mass"] == pytest.approx(0.5) and metrics["controller"] == "no-nn"
+    assert metrics["n_steps"] == 500
+    assert "no-nn" in result.stdout                              # the summary table
+
+
+def test_env_option_values():
+    assert parse_env_option("cup_pos=0.7,0.3,-0.22") == ("cup_pos", [0.7, 0.3, -0.22])
+    assert parse_env_option("payload_mass=1.5") == ("payload_mass", 1.5)
+    assert parse_env_option("flag=true") == ("flag", True)
+    assert parse_env_option("name=circle") == ("name", "circle")
+    assert parse_env_option("xs=[1, 2]") == ("xs", [1, 2])
+
+
+# ----------------------------------------------------------------------------- errors
+def assert_bad_input(result, *fragments: str) -> None:
+    """Exit code 2 and one error line, the last on stderr (before it only stage lines "[ t s] ...")."""
+    assert result.exit_code == 2, (result.exit_code, result.output)
+    lines = result.stderr.strip().splitlines()
+    assert lines and lines[-1].startswith("error: "), result.stderr
+    assert all(line.startswith("[") for line in lines[:-1]), result.stderr
+    assert "Traceback" not in result.output
+    for fragment in fragments:
+        assert fragment in lines[-1], lines[-1]
+
+
+def test_error_cases_exit_2_with_one_line(pour_files, tmp_path):
+    root = pour_files["root"]
+    garbage = tmp_path / "garbage.npz"
+    garbage.write_bytes(b"not a zip archive at all")
+    cases = [
+        (("fit", str(tmp_path / "missing.npz"), "-o", str(tmp_path / "m.npz")), ("missing.npz", "no such file")),
+        (("fit", str(garbage), "-o", str(tmp_path / "m.npz")), ("garbage.npz", "not a readable .npz")),
+        (("fit", str(root / "model.npz"), "-o", str(tmp_path / "m.npz")), ("model.npz", "not a")),
+        (("track", str(root / "demos.npz"), "-o", str(tmp_path / "x.json")), ("demos.npz", "not a")),
+        (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--goal", "0.1,0.2"),
+         ("--goal must have 7 values, got 2",)),
+        (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--goal", "a,b"),
+         ("--goal must be comma-separated numbers",)),
+        (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--goal-xyz", "3,3,3"),
+         ("out of reach",)),
+        (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--goal-xyz", "0.7,0.2,0",
+          "--goal-cup", "0.7,0.2,-0.22"), ("give one goal",)),
+        (("track", str(root / "traj.npz"), "--env", "BaxterJuggle-v0", "-o", str(tmp_path / "x.json")),
+         ("unknown environment 'BaxterJuggle-v0'",)),
+        (("track", str(root / "traj.npz"), "--controller", "pid", "-o", str(tmp_path / "x.json")),
+         ("'pid' is not one of", "--controller")),
+        (("track", str(root / "traj.npz"), "--env-option", "colour=red", "-o", str(tmp_path / "x.json")),
+         ("unknown reset option", "colour")),
+        (("track", str(root / "traj.npz"), "--env-option", "cup_pos", "-o", str(tmp_path / "x.json")),
+         ("expected KEY=VALUE",)),
+        (("track", str(root / "traj.npz"), "--env-option", "cup_pos=0.7,0.3,0.0", "-o", str(tmp_path / "x.json")),
+         ("cup_pos",)),
+        (("capture", "pour", "-o", str(tmp_path / "nodir" / "d.npz")), ("does not exist",)),
+        (("capture", "juggle"), ("'juggle' is not one of",)),
+        (("capture", "draw", "--from-csv", str(tmp_path / "none.csv"), "-o", str(tmp_path / "d.npz")),
+         ("none.csv",)),
+        (("run", "juggling"), ("no such scenario file",)),
+        (("run", "pour", "--set", "capture.n_demo=3", "--runs-dir", str(tmp_path / "runs")),
+         ("capture.n_demo: unknown key",)),
+        (("run", "pour", "--set", "cases.0.controller=pid", "--runs-dir", str(tmp_path / "runs")),
+         ("cases[0].controller",)),
+        (("report", str(tmp_path / "no-run")), ("no-run",)),
+        (("fit",), ("Missing argument 'DEMOS'",)),
+    ]
+    for args, fragments in cases:
+        assert_bad_input(invoke(*args), *fragments)
+    # no output file was written by any failed command, and no run directory was created
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["garbage.npz"]
+
+
+def test_an_invalid_scenario_file_is_one_line(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text('name = "bad"\ntask = "pour"\n[[cases]]\nname = "a"\npayload = "heavy"\n')
+    assert_bad_input(invoke("run", str(path), "--runs-dir", str(tmp_path / "runs")),
+                     "bad.toml", "cases[0].payload: must be a number, got a string")
+    assert not (tmp_path / "runs").exists()
+
+
+def test_run_chains_every_stage_into_a_run_directory(tmp_path):
+    result = invoke("run", "circle_payload", "--set", "cases.*.duration=4.2", "--runs-dir", str(tmp_path),
+                    "--rerun", str(tmp_path / "copy.rrd"), "--json")
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    run_dir = Path(data["run_dir"])
+    assert data["passed"] is True and run_dir.parent == tmp_path
+    assert sorted(p.name for p in run_dir.iterdir()) == ["manifest.json", "metrics.json", "run.rrd", "tracking"]
+    assert (tmp_path / "copy.rrd").read_bytes() == (run_dir / "run.rrd").read_bytes()
+    report = invoke("report", str(run_dir), "--json")
+    assert report.exit_code == 0, report.output
+    figures = [Path(p) for p in json.loads(report.stdout)["figures"]]
+    assert figures and all(p.is_file() and p.parent == run_dir / "report" for p in figures)
+
+
+def test_a_failed_check_exits_1(tmp_path):
+    path = tmp_path / "strict.toml"
+    path.write_text('name = "strict"\ntask = "circle"\n[[cases]]\nname = "no-nn"\ncontroller = "no-nn"\n'
+                    'duration = 4.2\npayload = 0.94\nexpect = { within_band = false }\n')
+    result = invoke("run", str(path), "--runs-dir", str(tmp_path / "runs"), "-q")
+    assert result.exit_code == 1
+    assert "SOME CHECKS FAILED" in result.stdout and "FAIL" in result.stdout
+
+
+# ----------------------------------------------------------------------------- real processes
+def _env() -> dict[str, str]:
+    return {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+
+
+def test_the_installed_console_script_runs():
+    assert SCRIPT.is_file(), f"{SCRIPT} missing: pip install -e . installs the console script"
+    done = subprocess.run([str(SCRIPT), "envs"], capture_output=True, text=True, timeout=120, env=_env())
+    assert done.returncode == 0, done.stderr
+    assert "BaxterTrack-v0" in done.stdout
+    bad = subprocess.run([str(SCRIPT), "fit", "/nonexistent/demos.npz"], capture_output=True, text=True,
+                         timeout=120, env=_env())
+    assert bad.returncode == 2
+    assert bad.stderr.strip() == "error: /nonexistent/demos.npz: no such file"
+
+
+def test_python_dash_m_cli_runs():
+    done = subprocess.run([sys.executable, "-m", "cli", "--help"], capture_output=True, text=True, timeout=120,
+                          env=_env())
+    assert done.returncode == 0, done.stderr
+    assert "capture" in done.stdout and "retarget" in done.stdout
+
+
+def test_the_default_scenario_runs_in_a_subprocess(tmp_path):
+    done = subprocess.run([str(SCRIPT), "run", "--set", "capture.n_demos=3", "--runs-dir", str(tmp_path),
+                           "--json"], capture_output=True, text=True, timeout=600, env=_env())
+    assert done.returncode == 0, done.stderr
+    data = json.loads(done.stdout)
+    assert data["passed"] and data["metrics"]["scenario"] == "pour"
+    assert data["metrics"]["cases"]["reproduction"]["task"]["poured"] >= 0.9
+    # stderr got the stage lines but no progress bar (not a terminal)
+    assert "capture" in done.stderr and "fit" in done.stderr and "\r" not in done.stderr
+    rrd = Path(data["run_dir"]) / "run.rrd"
+    verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(rrd)],
+                            capture_output=True, text=True, timeout=120)
+    assert verify.returncode == 0, verify.stderr

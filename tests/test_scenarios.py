@@ -1,0 +1,225 @@
+"""Scenario files: the bundled ones validate, every schema error names its key, overrides,
+and each bundled scenario at reduced size achieves what the issue asks (pouring >= 90 %,
+retargeted pouring >= 90 % into the other cup, drawing closer and smoother than the
+demonstrations, the circle within +-0.04 rad after the first period)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cli import artifacts
+from cli.run import run_scenario
+from cli.scenario import (
+    ScenarioError,
+    apply_overrides,
+    find_scenario,
+    load_scenario,
+    scenario_dir,
+    validate_scenario,
+)
+from dmp_pipeline import DemoSet, Trajectory
+from dmp_pipeline.models import DMPModel
+
+BUNDLED = ("pour", "pour_other_cup", "draw_sine", "circle_payload")
+
+
+def minimal(**changes) -> dict:
+    raw = {"name": "x", "task": "pour", "cases": [{"name": "a"}]}
+    raw.update(changes)
+    return raw
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_bundled_scenarios_validate_and_are_documented(name):
+    path = scenario_dir() / f"{name}.toml"
+    scenario = load_scenario(path)
+    assert scenario["name"] == name
+    assert path.read_text().startswith("#")                       # documented at its top
+    assert scenario["description"]
+    for case in scenario["cases"]:
+        assert case["controller"] in ("rbfnn", "no-nn", "computed-torque")
+
+
+def test_the_scenarios_directory_holds_exactly_the_bundled_ones():
+    assert sorted(p.stem for p in scenario_dir().glob("*.toml")) == sorted(BUNDLED)
+
+
+def test_defaults_are_filled_in():
+    scenario = validate_scenario(minimal())
+    assert scenario["seed"] == 0
+    assert scenario["capture"] == {"source": "simulated", "n_demos": 5, "arm": "left", "shape": "Sine",
+                                   "files": []}
+    assert scenario["fit"]["method"] == "gmm" and scenario["fit"]["max_components"] == 10
+    case = scenario["cases"][0]
+    assert case["trajectory"] == "reproduction" and case["env"] == "BaxterPour-v0"
+    assert case["controller"] == "rbfnn" and case["expect"] == {}
+    circle = validate_scenario({"name": "c", "task": "circle", "cases": [{"name": "a"}]})
+    assert circle["cases"][0]["trajectory"] == "env-default" and circle["cases"][0]["env"] == "BaxterTrack-v0"
+
+
+@pytest.mark.parametrize("raw, message", [
+    (minimal(colour="red"), "colour: unknown key"),
+    (minimal(capture={"n_demo": 3}), "capture.n_demo: unknown key"),
+    (minimal(cases=[{"name": "a", "controler": "rbfnn"}]), "cases[0].controler: unknown key"),
+    (minimal(cases=[{"name": "a", "expect": {"poured": 0.9}}]), "cases[0].expect.poured: unknown key"),
+    (minimal(seed="zero"), "seed: must be an integer, got a string"),
+    (minimal(seed=-1), "seed: must be in"),
+    (minimal(capture={"n_demos": 0}), "capture.n_demos: must be in [1, 50], got 0"),
+    (minimal(capture={"n_demos": 2.5}), "capture.n_demos: must be an integer"),
+    (minimal(capture={"source": "video"}), "capture.source: must be one of simulated, csv, lasa"),
+    (minimal(capture={"source": "csv"}), "capture.files: source 'csv' needs at least one file"),
+    (minimal(fit={"method": "dnn"}), "fit.method: must be one of gmm, lwr"),
+    (minimal(fit={"max_components": 100}), "fit.max_components: must be in [1, 50]"),
+    (minimal(task="juggle"), "task: must be one of pour, draw, circle"),
+    ({"task": "pour", "cases": [{"name": "a"}]}, "name: is required"),
+    (minimal(name="Bad Name"), "name: must be lower-case"),
+    (minimal(cases=[]), "cases: needs at least one"),
+    (minimal(cases=[{"name": "a"}, {"name": "a"}]), "cases: names must be unique"),
+    (minimal(cases=[{"name": "a", "controller": "pid"}]), "cases[0].controller: must be one of rbfnn"),
+    (minimal(cases=[{"name": "a", "trajectory": "retarget-x"}]), "cases[0].trajectory: must be one of"),
+    (minimal(cases=[{"name": "a", "payload": -1}]), "cases[0].payload: must be in [0, 10]"),
+    (minimal(cases=[{"name": "a", "duration": 0}]), "cases[0].duration: must be > 0"),
+    (minimal(cases=[{"name": "a", "expect": {"poured_min": 1.5}}]), "cases[0].expect.poured_min: must be in"),
+    (minimal(cases=[{"name": "a", "expect": {"within_band": 1}}]), "cases[0].expect.within_band: must be true"),
+    (minimal(retarget=[{"name": "r", "goal": [0.0] * 6}]), "retarget[0].goal: must be a list of 7 numbers"),
+    (minimal(retarget=[{"name": "r", "goal_xyz": [0, 0, 0], "goal_cup": [0, 0, 0]}]), "give one of goal"),
+    (minimal(retarget=[{"goal": [0.0] * 7}]), "retarget[0].name: is required"),
+    (minimal(task="draw", retarget=[{"name": "r", "goal_cup": [0, 0, 0]}]), "goal_cup: is only for the pour"),
+    ({"name": "c", "task": "circle", "capture": {}, "cases": [{"name": "a"}]}, "capture: the circle task"),
+    (minimal(cases={"name": "a"}), "cases: needs at least one"),
+])
+def test_invalid_scenarios_name_the_key(raw, message):
+    with pytest.raises(ScenarioError) as info:
+        validate_scenario(raw, "s.toml")
+    text = str(info.value)
+    assert text.startswith("s.toml: ") and message in text, text
+    assert "\n" not in text
+
+
+def test_bad_files(tmp_path):
+    with pytest.raises(ScenarioError, match="no such scenario file"):
+        load_scenario(tmp_path / "missing.toml")
+    broken = tmp_path / "broken.toml"
+    broken.write_text("name = \n")
+    with pytest.raises(ScenarioError, match="not valid TOML"):
+        load_scenario(broken)
+    with pytest.raises(ScenarioError, match="bundled scenarios: circle_payload, draw_sine, pour, pour_other_cup"):
+        find_scenario("juggling")
+    assert find_scenario(None).name == "pour.toml"
+    assert find_scenario("draw_sine") == scenario_dir() / "draw_sine.toml"
+    assert find_scenario("draw_sine.toml") == scenario_dir() / "draw_sine.toml"
+
+
+def test_csv_files_resolve_against_the_scenario_directory(tmp_path):
+    path = tmp_path / "real.toml"
+    path.write_text('name = "real"\ntask = "pour"\n[capture]\nsource = "csv"\nfiles = ["a.csv"]\n'
+                    '[[cases]]\nname = "a"\n')
+    assert load_scenario(path)["capture"]["files"] == [str(tmp_path / "a.csv")]
+
+
+def test_overrides():
+    raw = minimal(cases=[{"name": "a"}, {"name": "b"}])
+    out = apply_overrides(raw, ["capture.n_demos=3", "cases.*.duration=2.5", "cases.1.controller=no-nn",
+                                'fit.method="lwr"', "seed=7"])
+    assert out["capture"]["n_demos"] == 3 and out["seed"] == 7 and out["fit"]["method"] == "lwr"
+    assert [c["duration"] for c in out["cases"]] == [2.5, 2.5]
+    assert out["cases"][1]["controller"] == "no-nn"
+    assert "capture" not in raw                                       # the input is not changed
+    for bad, message in [("capture", "expected KEY=VALUE"), ("cases.5.duration=1", "no list entry '5'"),
+                         ("name.x=1", "'x' is not inside a table")]:
+        with pytest.raises(ScenarioError, match=message):
+            apply_overrides(raw, [bad])
+
+
+# ----------------------------------------------------------------------------- reduced-size runs
+def _run(name: str, overrides: list[str], tmp_path: Path) -> dict:
+    scenario = load_scenario(find_scenario(name), overrides)
+    outcome = run_scenario(scenario, tmp_path / "runs")
+    run_dir = outcome["run_dir"]
+    manifest = json.loads((run_dir / artifacts.MANIFEST).read_text())
+    assert manifest["status"] == "complete" and manifest["passed"] is outcome["passed"]
+    assert manifest["scenario"] == json.loads(json.dumps(scenario))
+    assert manifest["packages"]["numpy"] == np.__version__
+    assert run_dir.name.startswith(f"{scenario['name']}-")
+    metrics = json.loads((run_dir / artifacts.METRICS).read_text())
+    assert metrics["passed"] is outcome["passed"]
+    assert (run_dir / artifacts.RECORDING).stat().st_size > 0
+    assert not list(run_dir.rglob(".*.tmp"))
+    return {"run_dir": run_dir, "manifest": manifest, "metrics": metrics}
+
+
+def test_pour_other_cup_at_reduced_size(tmp_path):
+    result = _run("pour_other_cup", ["capture.n_demos=3"], tmp_path)
+    metrics, run_dir, manifest = result["metrics"], result["run_dir"], result["manifest"]
+    assert metrics["passed"], metrics["checks"]
+    cases = metrics["cases"]
+    assert cases["reproduction"]["task"]["poured"] >= 0.9
+    assert cases["other-cup"]["task"]["poured"] >= 0.9
+    assert cases["other-cup-not-retargeted"]["task"]["poured"] < 0.5     # the goal matters
+    # every artefact is loadable by the next stage
+    demos = DemoSet.load(run_dir / manifest["artifacts"]["demos"])
+    assert demos.n_demos == 3 and demos.n_dof == 7
+    model = DMPModel.load(run_dir / manifest["artifacts"]["model"])
+    retargeted = Trajectory.load(run_dir / manifest["artifacts"]["references"]["retarget-other-cup"])
+    reproduction = Trajectory.load(run_dir / manifest["artifacts"]["references"]["reproduction"])
+    assert retargeted.q[-1, 0] < model.goal_[0] - 0.2                     # s0 turned towards the other cup
+    np.testing.assert_allclose(reproduction.q[-1], model.goal_, atol=1e-9)
+    series = artifacts.load_tracking(run_dir / manifest["artifacts"]["tracking"]["other-cup"])
+    assert series["body_pos"].shape[0] > 50 and series["q"].shape[1] == 7
+
+
+def test_draw_sine_at_reduced_size(tmp_path):
+    result = _run("draw_sine", ["capture.n_demos=3"], tmp_path)
+    metrics = result["metrics"]
+    assert metrics["passed"], metrics["checks"]
+    task = metrics["cases"]["drawing"]["task"]
+    assert task["ink_error"] < metrics["demos"]["demo_ink_error"]
+    assert task["drawn_jerk"] < metrics["demos"]["demo_jerk"]
+    assert metrics["fit"]["space"] == "task" and metrics["fit"]["names"] == ["x", "y", "z"]
+    references = result["manifest"]["artifacts"]["references"]
+    assert Trajectory.load(result["run_dir"] / references["reproduction"]).n_dof == 7
+    series = artifacts.load_tracking(result["run_dir"] / result["manifest"]["artifacts"]["tracking"]["drawing"])
+    assert series["ink"].shape[1] == 2 and len(series["ink"]) > 100
+
+
+def test_circle_payload_at_reduced_size(tmp_path):
+    result = _run("circle_payload", ["cases.*.duration=5.0"], tmp_path)
+    metrics = result["metrics"]
+    assert metrics["passed"], metrics["checks"]
+    rbfnn, no_nn = metrics["cases"]["rbfnn"], metrics["cases"]["no-nn"]
+    assert max(rbfnn["max_abs_error_after_transient"]) <= 0.04
+    assert max(rbfnn["max_abs_error_after_transient"]) < max(no_nn["max_abs_error_after_transient"])
+    assert rbfnn["payload_mass"] == pytest.approx(0.94)
+    assert [c["check"] for c in metrics["checks"]] == ["within_band"]
+
+
+def test_a_failing_check_is_reported_not_hidden(tmp_path):
+    scenario = validate_scenario({"name": "strict", "task": "circle", "cases": [
+        {"name": "no-nn", "controller": "no-nn", "payload": 0.94, "duration": 4.5,
+         "expect": {"within_band": False}}]})
+    outcome = run_scenario(scenario, tmp_path)
+    assert outcome["passed"] is False
+    check = outcome["metrics"]["checks"][0]
+    assert check["check"] == "within_band" and check["passed"] is False and check["value"] < check["threshold"]
+
+
+def test_an_interrupted_run_is_marked_failed_and_leaves_only_complete_files(tmp_path, monkeypatch):
+    from cli import stages
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(stages, "track", interrupted)
+    scenario = validate_scenario({"name": "cut", "task": "circle", "cases": [{"name": "a", "duration": 1.0}]})
+    with pytest.raises(KeyboardInterrupt):
+        run_scenario(scenario, tmp_path)
+    (run_dir,) = tmp_path.iterdir()
+    manifest = json.loads((run_dir / artifacts.MANIFEST).read_text())
+    assert manifest["status"] == "failed" and "KeyboardInterrupt" in manifest["error"]
+    assert not (run_dir / artifacts.METRICS).exists()
+    assert not (run_dir / artifacts.RECORDING).exists()
+    assert not list(run_dir.rglob(".*.tmp"))
