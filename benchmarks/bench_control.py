@@ -3,9 +3,10 @@
 Usage::
 
     python benchmarks/bench_control.py                 # full: 20 s circle, reference over all 20,000 steps
-    python benchmarks/bench_control.py --quick         # smoke run: 3 s circle
+    python benchmarks/bench_control.py --quick         # smoke run: 3 s circle, no compile timing
     python benchmarks/bench_control.py --json out.json # also write every number
     python benchmarks/bench_control.py --threads 0     # keep the inherited BLAS thread pools
+    python benchmarks/bench_control.py --no-compile    # skip the JIT compile timing
 
 What is measured, all in one run:
 
@@ -15,17 +16,23 @@ What is measured, all in one run:
    environment step alone (replaying the recorded torques) for comparison. The recorded
    observations are the input of 2 and 3.
 2. **Step speed** on the recorded observations (replayed open loop, so every implementation
-   sees the same inputs): ours with float32 weights (the default) and float64 weights, the
-   plain transcription below (the reference), ours without the NN (the control law alone) and
-   the four weight-block matrix-vector products alone (the memory-bound floor of any
-   implementation that reads every weight once per step). Ours: best of ``--repeats`` passes
-   over all steps (``reset()`` before each); the reference: one pass over
-   ``--reference-duration`` s. Garbage collection off while timing. Ratios = reference time /
-   our time per step (> 1: ours faster).
+   sees the same inputs): ours (the compiled step of ``dmp_pipeline.control._kernels``) with
+   float32 weights (the default) and float64 weights, the plain transcription below (the
+   reference), ours without the NN (the control law alone) and the four weight-block
+   matrix-vector products alone (BLAS gemv called from numba on our storage: the
+   memory-bound floor of any implementation that reads every weight once per step). Ours:
+   best (and median) of ``--repeats`` passes over all steps (``reset()`` before each), with
+   the share of the weight flush (a gemm every ``flush_every`` steps) timed inside the best
+   pass; the reference: one pass over ``--reference-duration`` s. Garbage collection off
+   while timing. Ratios = reference time / our time per step (> 1: ours faster).
 3. **Accuracy**: torques of ours against the float64 reference over the whole
    reference run, as ``max_t |tau - tau_ref| / max_t |tau_ref|`` per joint (the report gives the
    worst joint), and the same for the NN compensation torque alone (a stricter test: it
    is smaller than the total).
+4. **JIT compile time** (not with ``--quick``): two fresh interpreters with an empty, then
+   the filled numba cache (``NUMBA_CACHE_DIR``, a temporary directory): import of
+   ``dmp_pipeline.control``, ``for_baxter()`` (compiles or loads the float32 kernel) and the
+   first 40 steps.
 
 The reference (:class:`PlainReference`) transcribes the paper's equations with nothing
 shared with the library but the constants: every activation by its distance to every
@@ -55,6 +62,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import gymnasium as gym  # noqa: E402
 import mujoco  # noqa: E402
 import scipy  # noqa: E402
+from numba import njit  # noqa: E402
 
 import envs  # noqa: E402,F401  (registers the environments)
 from dmp_pipeline.control import AdaptiveNeuralController, NetworkConfig  # noqa: E402
@@ -188,12 +196,22 @@ def record(duration: float, seed: int) -> dict:
             "max_error_after_4s": float(np.abs(errors[after]).max()) if after.any() else float("nan")}
 
 
-def time_ours(observations: list, repeats: int, **kwargs) -> tuple[float, float, np.ndarray, np.ndarray]:
-    """(best s/step, median s/step, torques, compensation) of ours over all observations."""
+def time_ours(observations: list, repeats: int, **kwargs) -> tuple[float, float, float, np.ndarray, np.ndarray]:
+    """(best s/step, median s/step, flush s/step of the best pass, torques, compensation) of ours."""
     ctrl = AdaptiveNeuralController.for_baxter(dt=0.001, **kwargs)
-    times, torques, comps = [], None, None
+    networks = ctrl.networks
+    flush, flush_time = networks.flush, [0.0]
+
+    def timed_flush() -> None:                       # the weight flush (once per flush_every steps), timed
+        start = time.perf_counter()
+        flush()
+        flush_time[0] += time.perf_counter() - start
+
+    networks.flush = timed_flush
+    times, flushes, torques, comps = [], [], None, None
     for repeat in range(repeats):
         ctrl.reset()
+        flush_time[0] = 0.0
         out = np.empty((len(observations), 7))
         gc.disable()
         start = time.perf_counter()
@@ -201,6 +219,7 @@ def time_ours(observations: list, repeats: int, **kwargs) -> tuple[float, float,
             out[k] = ctrl.step(obs)
         times.append((time.perf_counter() - start) / len(observations))
         gc.enable()
+        flushes.append(flush_time[0] / len(observations))
         if repeat == 0:
             torques = out
             ctrl.reset()
@@ -208,7 +227,8 @@ def time_ours(observations: list, repeats: int, **kwargs) -> tuple[float, float,
             for k, obs in enumerate(observations):
                 ctrl.step(obs)
                 comps[k] = ctrl.last_.compensation.sum(axis=0)
-    return min(times), float(np.median(times)), torques, comps
+    best = int(np.argmin(times))
+    return times[best], float(np.median(times)), flushes[best], torques, comps
 
 
 def time_reference(observations: list) -> tuple[float, np.ndarray, np.ndarray]:
@@ -224,23 +244,72 @@ def time_reference(observations: list) -> tuple[float, np.ndarray, np.ndarray]:
     return elapsed, torques, comps
 
 
+@njit(cache=True)
+def _four_products(V0, V1, V2, V3, P, y0, y1, y2, y3, transposed):
+    """The kernel's four BLAS mat-vec products (np.dot in numba), nothing else."""
+    for b, (V, y) in enumerate(((V0, y0), (V1, y1), (V2, y2), (V3, y3))):
+        if transposed[b]:
+            np.dot(V, P[b], y)
+        else:
+            np.dot(P[b], V, y)
+
+
 def time_gemv_floor(repeats: int, dtype: str) -> float:
-    """The four activation-times-weights products alone (every weight read once), s per step."""
+    """The four activation-times-weights products alone (every weight read once), s per step:
+    BLAS gemv called from numba on our storage (the 7-wide r blocks transposed)."""
     ctrl = AdaptiveNeuralController.for_baxter(dt=0.001, network=NetworkConfig(weight_dtype=dtype))
     nets = ctrl.networks
     rng = np.random.default_rng(0)
-    V = [rng.standard_normal(v.shape).astype(v.dtype) for v in nets._V]
-    P = rng.random((4, V[0].shape[0])).astype(V[0].dtype)
-    y = np.zeros(sum(v.shape[1] for v in V), dtype=V[0].dtype)
-    slices = nets._y_slices
+    V = [rng.standard_normal(v.shape).astype(v.dtype) for v in nets._Vstore]      # C-ordered, as stored
+    P = rng.random((4, nets.bases["G"].n_nodes)).astype(V[0].dtype)
+    transposed = np.array(nets._transposed)
+    y = [np.zeros(v.shape[0] if t else v.shape[1], dtype=v.dtype) for v, t in zip(V, transposed, strict=True)]
+    _four_products(*V, P, *y, transposed)
     best = np.inf
     for _ in range(repeats):
         start = time.perf_counter()
         for _ in range(2000):
-            for b in range(4):
-                np.matmul(P[b], V[b], out=y[slices[b]])
+            _four_products(*V, P, *y, transposed)
         best = min(best, (time.perf_counter() - start) / 2000)
     return best
+
+
+COMPILE_SCRIPT = """
+import time
+start = time.perf_counter()
+import numpy as np
+from dmp_pipeline.control import AdaptiveNeuralController
+imported = time.perf_counter()
+ctrl = AdaptiveNeuralController.for_baxter(dt=0.001)
+built = time.perf_counter()
+zero = np.zeros(7)
+for k in range(40):                              # includes a flush
+    ctrl.step({"qpos": zero, "qvel": zero, "q_ref": zero, "qd_ref": zero, "qdd_ref": zero,
+               "time": np.array([k * 0.001])})
+done = time.perf_counter()
+print(imported - start, built - imported, done - built)
+"""
+
+
+def time_compile() -> dict[str, float]:
+    """Cold (empty numba cache) and warm (cached) start of a fresh interpreter, s: import of
+    dmp_pipeline.control, construction of the Baxter controller (compiles or loads the float32
+    kernel) and its first 40 steps."""
+    import subprocess
+    import sys
+    import tempfile
+
+    root = Path(__file__).resolve().parents[1]
+    result = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(root))
+        for label in ("cold", "warm"):
+            out = subprocess.run([sys.executable, "-c", COMPILE_SCRIPT], env=env, cwd=root, check=True,
+                                 capture_output=True, text=True).stdout.split()
+            imported, built, steps = (float(v) for v in out[-3:])
+            result.update({f"{label}_import_s": imported, f"{label}_construct_s": built,
+                           f"{label}_steps_s": steps})
+    return result
 
 
 def relative_error(ours: np.ndarray, ref: np.ndarray) -> float:
@@ -266,7 +335,8 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=1, help="BLAS threads (0: leave the pools alone)")
-    parser.add_argument("--quick", action="store_true", help="3 s run, 2 repeats (smoke test)")
+    parser.add_argument("--quick", action="store_true", help="3 s run, 2 repeats, no compile timing (smoke test)")
+    parser.add_argument("--no-compile", action="store_true", help="skip the JIT compile timing (~20 s)")
     parser.add_argument("--json", type=str, default=None)
     args = parser.parse_args()
     if args.quick:
@@ -288,13 +358,12 @@ def main() -> None:
     print(f"closed loop: {n_steps} steps ({n_steps * dt:.1f} s simulated), max |e| after 4 s "
           f"{rec['max_error_after_4s']:.2e} rad")
 
-    t32, t32_med, tau32, comp32 = time_ours(observations, args.repeats)
+    t32, t32_med, flush32, tau32, comp32 = time_ours(observations, args.repeats)
     float64 = NetworkConfig(weight_dtype="float64")
-    t64, t64_med, tau64, comp64 = time_ours(observations, args.repeats, network=float64)
-    t_law, t_law_med, _, _ = time_ours(observations, args.repeats, learning=False)
+    t64, t64_med, flush64, tau64, comp64 = time_ours(observations, args.repeats, network=float64)
+    t_law, t_law_med, _, _, _ = time_ours(observations, args.repeats, learning=False)
     floor32, floor64 = time_gemv_floor(args.repeats, "float32"), time_gemv_floor(args.repeats, "float64")
     t_ref, tau_ref, comp_ref = time_reference(observations[:ref_steps])
-    load_end = os.getloadavg()
 
     rows = [
         ("ours, float32 weights (default)", t32, t32_med),
@@ -307,6 +376,9 @@ def main() -> None:
     print(f"\n{'step (torque + weight update, 398,034 weights)':<50} {'us/step':>16} {'steps/s':>9} {'vs ref':>8}")
     for name, best, median in rows:
         print(f"{name:<50} {best * 1e6:7.1f} ({median * 1e6:6.1f}) {1 / best:9.0f} {t_ref / best:7.1f}x")
+    print(f"(best (median) of {args.repeats} passes; of ours' time, the weight flush every "
+          f"{NetworkConfig().flush_every} steps takes {flush32 * 1e6:.1f} us/step amortised in float32, "
+          f"{flush64 * 1e6:.1f} in float64)")
     accuracy = {
         "float32_torque": relative_error(tau32[:ref_steps], tau_ref),
         "float64_torque": relative_error(tau64[:ref_steps], tau_ref),
@@ -322,13 +394,22 @@ def main() -> None:
     print(f"\nclosed loop (controller + env.step): {per_step_loop * 1e6:.1f} us/step = "
           f"{dt / per_step_loop:.2f}x real time; env.step alone {per_step_env * 1e6:.1f} us "
           f"({dt / per_step_env:.1f}x real time)")
+    compile_times = {}
+    if not (args.quick or args.no_compile):
+        compile_times = time_compile()
+        print("JIT (fresh interpreter; numba cache empty, then filled): import of dmp_pipeline.control "
+              f"{compile_times['cold_import_s']:.2f} / {compile_times['warm_import_s']:.2f} s, "
+              f"for_baxter() {compile_times['cold_construct_s']:.2f} / {compile_times['warm_construct_s']:.2f} s, "
+              f"first 40 steps {compile_times['cold_steps_s']:.2f} / {compile_times['warm_steps_s']:.2f} s")
+    load_end = os.getloadavg()
     print(f"load average at start {load_start[0]:.2f}, at end {load_end[0]:.2f} ({os.cpu_count()} CPUs)")
     if args.json:
         result = {"rows": {name: {"best_s": best, "median_s": median} for name, best, median in rows},
+                  "flush_s_per_step": {"float32": flush32, "float64": flush64},
                   "accuracy": accuracy, "n_steps": n_steps, "reference_steps": ref_steps,
                   "closed_loop_s_per_step": per_step_loop, "env_s_per_step": per_step_env,
-                  "real_time_factor": dt / per_step_loop, "load_average": [load_start[0], load_end[0]],
-                  "sources": source_hash()}
+                  "real_time_factor": dt / per_step_loop, "compile": compile_times,
+                  "load_average": [load_start[0], load_end[0]], "sources": source_hash()}
         Path(args.json).write_text(json.dumps(result, indent=2))
     if limiter is not None:
         limiter.unregister()

@@ -164,6 +164,38 @@ def test_float32_weights_stay_close_to_float64():
     assert worst < 1e-5
 
 
+def test_compiled_networks_equal_the_plain_transcription_through_flushes_and_renormalisation():
+    """Many steps: partial and full flushes (flush_every = 5 does not divide the run), held steps
+    (an estimate without update) and the renormalisation of a fast-decaying network (W = alpha V)."""
+    rng = np.random.default_rng(11)
+    n = 3
+    limits = np.column_stack([-rng.uniform(0.5, 2, n), rng.uniform(0.5, 2, n)])
+    velocity = rng.uniform(1, 3, n)
+    blocks = input_blocks(limits, velocity, 2 * velocity, 3, 1.0)
+    config = NetworkConfig(weight_dtype="float64", flush_every=5, gamma_m=3.0, gamma_c=4.0, gamma_g=10.0,
+                           gamma_r=6.0, rho_m=0.1, rho_c=0.2, rho_g=2.0, rho_r=0.4)   # G: alpha *= 0.8 per step
+    fast, plain = FastDynamicsNetworks(blocks, 0.01, config), PlainDynamicsNetworks(blocks, 0.01, config)
+    alphas, worst = [], 0.0
+    for step in range(160):
+        inputs = [rng.normal(size=n) for _ in range(4)]
+        expected = plain.estimate(*inputs)
+        got = fast.estimate(*inputs)
+        worst = max(worst, np.abs(got - expected).max() / max(np.abs(expected).max(), 1e-300))
+        if step % 7 == 3:
+            continue                                                # held: no update this step
+        e_v = rng.normal(size=n)
+        fast.update(e_v)
+        plain.update(e_v)
+        alphas.append(fast._alpha[NETWORKS.index("G")])
+        if step == 101:
+            fast.flush()                                            # a flush of a partial buffer
+    assert worst < 1e-11
+    assert np.any(np.diff(alphas) > 0), "the G network's decay factor was never renormalised"
+    for name in NETWORKS:
+        np.testing.assert_allclose(fast.weights(name), plain.weights(name), rtol=1e-11,
+                                   atol=1e-13 * np.abs(plain.weights(name)).max())
+
+
 # ------------------------------------------------------------------------------------------
 # A 2-link planar arm in MuJoCo: the dynamics are known, the payload is not
 # ------------------------------------------------------------------------------------------
@@ -365,6 +397,100 @@ def test_same_seed_and_inputs_give_bit_identical_torques():
     ctrl.reset()
     fourth = run_two_link(ctrl, 0.2, seed=4)                   # reset() restores the initial state
     np.testing.assert_array_equal(third["torque"], fourth["torque"])
+
+
+def _baxter_observations(n_steps: int, seed: int, jumps: dict[int, float] | None = None) -> list[dict]:
+    """A wobbling reference near Baxter's home pose and noisy measurements; ``jumps`` adds rad to
+    joint 1 at some steps (envelope violations)."""
+    rng = np.random.default_rng(seed)
+    home = np.array([0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0])
+    out = []
+    for k in range(n_steps):
+        t = k * 0.001
+        q_ref = home + 0.1 * np.sin(2 * t + np.arange(7))
+        qd_ref = 0.2 * np.cos(2 * t + np.arange(7))
+        qdd_ref = -0.4 * np.sin(2 * t + np.arange(7))
+        q = q_ref + rng.normal(0, 0.01, 7)
+        q[1] += (jumps or {}).get(k, 0.0)
+        out.append({"qpos": q, "qvel": qd_ref + rng.normal(0, 0.2, 7), "q_ref": q_ref, "qd_ref": qd_ref,
+                    "qdd_ref": qdd_ref, "time": np.array([t])})
+    return out
+
+
+def test_compiled_controller_equals_the_plain_one_on_baxter_with_clipping_and_violations():
+    observations = _baxter_observations(150, seed=1, jumps={60: 0.5, 61: 0.4, 100: -0.6})
+    torques, counts = {}, {}
+    for implementation in ("fast", "plain"):
+        ctrl = AdaptiveNeuralController.for_baxter(torque_limits=np.full(7, 4.0), implementation=implementation,
+                                                   network=NetworkConfig(weight_dtype="float64"))
+        torques[implementation] = np.array([ctrl.step(obs) for obs in observations])
+        counts[implementation] = (ctrl.n_steps_, ctrl.n_violations_, ctrl.n_clipped_, ctrl.n_held_,
+                                  ctrl.n_violations_per_joint_.tolist(), ctrl.n_clipped_per_joint_.tolist())
+    assert counts["fast"] == counts["plain"]
+    assert counts["fast"][1] == 3 and 0 < counts["fast"][2] and counts["fast"][3] > 3   # violated, clipped, held
+    np.testing.assert_allclose(torques["fast"], torques["plain"], rtol=0, atol=1e-11 * 4.0)
+
+
+def test_float32_controller_is_bit_identical_run_to_run():
+    observations = _baxter_observations(100, seed=2)                # 3 flushes
+    runs = []
+    for _ in range(2):
+        ctrl = AdaptiveNeuralController.for_baxter()
+        runs.append(np.array([ctrl.step(obs) for obs in observations]))
+        ctrl.reset()
+        runs.append(np.array([ctrl.step(obs) for obs in observations]))
+    for run in runs[1:]:
+        np.testing.assert_array_equal(run, runs[0])
+
+
+def test_other_observation_types_take_the_checked_path_with_the_same_result():
+    observations = _baxter_observations(40, seed=3)
+    reference = AdaptiveNeuralController.for_baxter()
+    converted = AdaptiveNeuralController.for_baxter()
+    for k, obs in enumerate(observations):
+        expected = reference.step(obs)
+        if k % 3 == 0:
+            other = {key: value.tolist() for key, value in obs.items()}                  # lists
+        elif k % 3 == 1:
+            other = {key: np.repeat(value, 2)[::2] for key, value in obs.items()}        # strided views
+        else:
+            other = {key: value.copy() for key, value in obs.items()}
+            for value in other.values():
+                value.setflags(write=False)                                              # read-only
+        np.testing.assert_array_equal(converted.step(other), expected)
+    np.testing.assert_array_equal(converted.last_.compensation, reference.last_.compensation)
+
+
+@pytest.mark.parametrize("key", ["qpos", "qvel", "q_ref", "qd_ref", "qdd_ref", "time"])
+def test_bad_observation_after_the_first_step_raises_and_changes_nothing(key):
+    observations = _baxter_observations(6, seed=4)
+    reference, ctrl = AdaptiveNeuralController.for_baxter(), AdaptiveNeuralController.for_baxter()
+    for obs in observations[:3]:
+        reference.step(obs)
+        ctrl.step(obs)
+    bad = dict(observations[3])
+    value = bad[key].copy()
+    value[-1] = np.nan
+    with pytest.raises(ControlInputError, match=f"'{key}' contains NaN or inf"):
+        ctrl.step({**bad, key: value})
+    if key != "time":
+        with pytest.raises(ControlInputError, match=rf"'{key}' must have shape \(7,\), got \(6,\)"):
+            ctrl.step({**bad, key: bad[key][:6].copy()})
+    else:
+        with pytest.raises(ControlInputError, match=r"'time' must have shape \(1,\)"):
+            ctrl.step({**bad, key: np.zeros(2)})
+    for obs in observations[3:]:
+        np.testing.assert_array_equal(ctrl.step(obs), reference.step(obs))
+    assert ctrl.n_steps_ == reference.n_steps_ == 6
+
+
+def test_last_is_none_before_the_first_step_and_after_reset():
+    ctrl = two_link_controller()
+    assert ctrl.last_ is None
+    ctrl.step(_obs())
+    assert ctrl.last_ is not None and ctrl.last_.time == 0.0
+    ctrl.reset()
+    assert ctrl.last_ is None and ctrl.n_steps_ == 0
 
 
 def test_reading_the_weights_does_not_change_later_torques():

@@ -9,7 +9,8 @@ Public API::
 
 Modules: :mod:`.rbf` (RBF networks, eqs. 27-29, 39-41, 48), :mod:`.transform` (error
 transformation and envelope, eqs. 30-35), :mod:`.controller` (the controller, eq. 36, and the
-baselines), :mod:`.evaluate` (closed-loop runs and metrics).
+baselines), :mod:`._kernels` (the compiled numba step of the fast path), :mod:`.evaluate`
+(closed-loop runs and metrics).
 """
 
 from .controller import (

@@ -57,6 +57,18 @@ error is outside the envelope, the weights are held (conditional integration; co
 0-1.7 kg); where it is not (2 kg: s1 needs 52 N·m of its 50 N·m), it keeps the other joints
 on their references instead of letting every weight wind up.
 
+Implementation: with ``implementation="fast"`` (the default) a step is one call of a compiled
+kernel (:mod:`._kernels`, numba): the observation checks, the control law, the RBF
+estimates (:class:`.rbf.FastDynamicsNetworks`), the torque and the update bookkeeping;
+78 us per step for Baxter's 398,034 float32 weights (12,700 steps/s on one core and one
+BLAS thread; the control law alone 4.7 us), against 245 us for the numpy organisation it
+replaced. Observations of other types (lists, other dtypes, non-contiguous or read-only
+arrays) take a checked path that converts them first, with the same result.
+``implementation="plain"`` runs the direct transcription :class:`.rbf.PlainDynamicsNetworks`
+(the reference). The BLAS products are small: with OpenBLAS's default thread pool on a busy
+2-core machine the flush's gemm was seen to take 8-15 ms instead of 0.6 ms, so limit BLAS to
+one thread (``OPENBLAS_NUM_THREADS=1`` or threadpoolctl, as ``benchmarks/bench_control.py`` does).
+
 Baselines with the same ``step(obs) -> tau`` interface: ``AdaptiveNeuralController(...,
 learning=False)`` (weights held at zero, "no-nn") and :class:`ComputedTorqueController`
 (nominal payload-free MuJoCo model).
@@ -73,6 +85,7 @@ import mujoco
 import numpy as np
 
 from ..errors import InvalidInputError
+from . import _kernels as K
 from .rbf import (
     FastDynamicsNetworks,
     NetworkConfig,
@@ -239,7 +252,8 @@ class AdaptiveNeuralController:
     learning : bool, default True
         ``False`` holds the NN weights at zero (the paper's "without NN learning").
     implementation : {"fast", "plain"}, default "fast"
-        :class:`.rbf.FastDynamicsNetworks` or the direct :class:`.rbf.PlainDynamicsNetworks`.
+        :class:`.rbf.FastDynamicsNetworks` with the compiled step (:mod:`._kernels`) or the
+        direct :class:`.rbf.PlainDynamicsNetworks`.
     clamp_margin : float, default 0.01
         Relative margin inside the envelope interval where ``e / delta`` is clamped.
     widen_envelope : bool, default False
@@ -254,10 +268,11 @@ class AdaptiveNeuralController:
     delta0_ : float or None
         The envelope's ``delta0`` in use this episode (differs from ``envelope.delta0`` only
         after widening).
-    n_steps_, n_violations_, n_clipped_ : int
-        Steps this episode; steps with an envelope violation; clipped (step, joint) torques.
+    n_steps_, n_violations_, n_clipped_, n_held_ : int
+        Steps this episode; steps with an envelope violation; clipped (step, joint) torques;
+        steps whose weight update was held (anti-windup).
     n_violations_per_joint_, n_clipped_per_joint_ : ndarray of int, shape (n,)
-        The same per joint.
+        The same per joint (views of the counters the compiled step updates).
     """
 
     def __init__(self, *, joint_limits: np.ndarray, velocity_limits: np.ndarray, torque_limits: np.ndarray,
@@ -290,6 +305,7 @@ class AdaptiveNeuralController:
             raise InvalidInputError(f"implementation must be 'fast' or 'plain', got {implementation!r}")
         if not (0 < clamp_margin < 1):
             raise InvalidInputError(f"clamp_margin must be in (0, 1), got {clamp_margin!r}")
+        self._ci = np.zeros(K.CI_HEADER + 2 * n, dtype=np.int64)     # counters and flags of the compiled step
         self.learning = bool(learning)
         self.implementation = implementation
         self.clamp_margin = float(clamp_margin)
@@ -299,7 +315,16 @@ class AdaptiveNeuralController:
         cls = FastDynamicsNetworks if implementation == "fast" else PlainDynamicsNetworks
         self.networks = cls(blocks, self.dt, self.network)
         self._reader = _ObservationReader(n)
-        self._zeros = np.zeros((4, n))
+        # state of the compiled step (rows / entries named in ._kernels)
+        self._cf = np.zeros((K.CF_ROWS, n))
+        self._cf[K.CF_K1], self._cf[K.CF_K2], self._cf[K.CF_LIMIT] = self.k1, self.k2, self.torque_limits
+        self._cs = np.zeros(K.CS_SIZE)
+        self._cs[K.CS_DT], self._cs[K.CS_BARRIER] = self.dt, self.gains.barrier
+        if implementation == "fast":
+            self._kernel = K.kernel(self.network.weight_dtype)
+            self._kernel_args = (self._cf, self._cs, self._ci, *self.networks.kernel_arrays)
+        else:
+            self._kernel = None
         self.reset()
 
     # ------------------------------------------------------------------ construction
@@ -327,17 +352,55 @@ class AdaptiveNeuralController:
         self.networks.reset()
         self._lo: np.ndarray | None = None
         self._hi: np.ndarray | None = None
-        self._t0 = 0.0
-        self._t_prev: float | None = None
         self.delta0_: float | None = None
         self._envelope = self.envelope
-        self._last: tuple | None = None
-        self._joint_constants: list[tuple[float, ...]] = []
-        self.n_steps_ = 0
-        self.n_held_ = 0
-        self.n_violations_ = 0
-        self.n_violations_per_joint_ = np.zeros(self.n, dtype=int)
-        self.n_clipped_per_joint_ = np.zeros(self.n, dtype=int)
+        self._cf[K.CF_E:] = 0.0
+        self._cs[K.CS_T0] = self._cs[K.CS_TPREV] = 0.0
+        self._ci[K.CI_STEPS] = self._ci[K.CI_HELD] = self._ci[K.CI_VIOLATIONS] = self._ci[K.CI_HASPREV] = 0
+        self._ci[K.CI_HEADER:] = 0
+
+    @property
+    def learning(self) -> bool:
+        """Whether the NN weights adapt (False: held at zero, the paper's "without NN learning")."""
+        return bool(self._ci[K.CI_LEARNING])
+
+    @learning.setter
+    def learning(self, value: bool) -> None:
+        self._ci[K.CI_LEARNING] = bool(value)
+
+    @property
+    def anti_windup(self) -> bool:
+        """Whether the weights are held in steps with a clipped torque or an envelope violation."""
+        return bool(self._ci[K.CI_ANTIWINDUP])
+
+    @anti_windup.setter
+    def anti_windup(self, value: bool) -> None:
+        self._ci[K.CI_ANTIWINDUP] = bool(value)
+
+    @property
+    def n_steps_(self) -> int:
+        """Steps this episode."""
+        return int(self._ci[K.CI_STEPS])
+
+    @property
+    def n_held_(self) -> int:
+        """Steps whose weight update was held (anti-windup) this episode."""
+        return int(self._ci[K.CI_HELD])
+
+    @property
+    def n_violations_(self) -> int:
+        """Steps with an envelope violation this episode."""
+        return int(self._ci[K.CI_VIOLATIONS])
+
+    @property
+    def n_violations_per_joint_(self) -> np.ndarray:
+        """Steps with an envelope violation this episode, per joint (a view of the counters)."""
+        return self._ci[K.CI_HEADER:K.CI_HEADER + self.n]
+
+    @property
+    def n_clipped_per_joint_(self) -> np.ndarray:
+        """Clipped torques this episode, per joint (a view of the counters)."""
+        return self._ci[K.CI_HEADER + self.n:]
 
     # ------------------------------------------------------------------ control
     def _start(self, e0: np.ndarray, t: float) -> None:
@@ -354,10 +417,11 @@ class AdaptiveNeuralController:
         self._envelope = envelope
         self.delta0_ = envelope.delta0
         self._lo, self._hi = lo, hi
-        self._t0 = t
         margin = 1.0 - self.clamp_margin
-        self._joint_constants = [(float(lo[i]), float(hi[i]), -margin * float(lo[i]), margin * float(hi[i]),
-                                  float(self.k1[i]), float(self.k2[i])) for i in range(self.n)]
+        cf, cs = self._cf, self._cs
+        cf[K.CF_LO], cf[K.CF_HI], cf[K.CF_ZLOW], cf[K.CF_ZHIGH] = lo, hi, -margin * lo, margin * hi
+        cs[K.CS_T0] = t
+        cs[K.CS_DELTA0], cs[K.CS_DELTAINF], cs[K.CS_A] = envelope.delta0, envelope.delta_inf, envelope.a
 
     def step(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
         """Joint torques (N·m, shape (n,), clipped to the effort limits) for one observation.
@@ -366,86 +430,72 @@ class AdaptiveNeuralController:
         and ``time`` ((1,), s), like the environments' observations. Updates the NN weights
         (eq. 48) after computing the torque.
         """
+        if self._lo is not None and self._kernel is not None:
+            # the compiled step takes float64 C-contiguous arrays and checks sizes, NaN/inf and the time itself;
+            # anything else (a missing key, another type) goes through the checked path
+            try:
+                status = self._kernel(K.STEP, obs["qpos"], obs["qvel"], obs["q_ref"], obs["qd_ref"],
+                                      obs["qdd_ref"], obs["time"], *self._kernel_args)
+            except (KeyError, TypeError, IndexError):
+                status = self._checked_step(obs)
+        else:
+            status = self._checked_step(obs)
+        if status:
+            if status < 0:
+                self._raise(status, obs)
+            self.networks.flush()
+        return self._cf[K.CF_TORQUE].copy()
+
+    def _checked_step(self, obs: Mapping[str, np.ndarray]) -> int:
+        """The step on validated float64 copies of the observation (first step, other inputs, plain path)."""
         values, t = self._reader.read(obs)
         if self._lo is None:
             self._start(values[0] - values[2], t)
-        else:
-            prev = self._t_prev
-            if t < prev:
-                raise ControlInputError(MESSAGES["backwards"].format(t=t, prev=prev))
-            if abs((t - prev) - self.dt) > 1e-6 * self.dt + 1e-12:
-                raise ControlInputError(MESSAGES["dt"].format(step=t - prev, dt=self.dt))
-        self._t_prev = t
-        delta, delta_dot, delta_ddot = self._envelope.derivatives(t - self._t0)
-        q, qd, q_ref, qd_ref, qdd_ref = values.tolist()
-        # Per-joint scalar arithmetic (7 joints: cheaper than many tiny array operations).
-        inv_delta = 1.0 / delta
-        ratio = delta_dot * inv_delta                              # delta_dot / delta
-        curvature = (delta_ddot * delta - delta_dot * delta_dot) * inv_delta * inv_delta
-        barrier = self.gains.barrier * inv_delta
-        n = self.n
-        e, phi, v_d, v_d_dot, e_v, feedback = ([0.0] * n for _ in range(6))
-        violated = False
-        for i, (lo, hi, z_low, z_high, k1, k2) in enumerate(self._joint_constants):
-            err = q[i] - q_ref[i]
-            err_dot = qd[i] - qd_ref[i]
-            z = err * inv_delta                                     # e / delta
-            held = False
-            if z >= z_high or z <= z_low:                          # safety clamp (transform.clamp_ratio)
-                if z >= hi or z <= -lo:
-                    violated = True
-                    self.n_violations_per_joint_[i] += 1
-                z = z_high if z >= z_high else z_low
-                held = True
-            a_side, b_side = z + lo, hi - z
-            phi_i = math.log(a_side / b_side)                       # eq. (34)
-            l_prime = 1.0 / a_side + 1.0 / b_side                   # L_i'(H_i(phi_i)), eq. (37)
-            v = qd_ref[i] + ratio * err - k1 * delta * phi_i        # eq. (33)
-            phi_dot = 0.0 if held else l_prime * (err_dot - ratio * err) * inv_delta
-            v_dot = (qdd_ref[i] - k1 * (delta_dot * phi_i + delta * phi_dot)
-                     + curvature * err + ratio * err_dot)          # d/dt of eq. (33)
-            ev = qd[i] - v
-            e[i], phi[i], v_d[i], v_d_dot[i], e_v[i] = err, phi_i, v, v_dot, ev
-            feedback[i] = -k2 * ev - barrier * l_prime * phi_i      # eq. (36) without the NN terms
+        time = np.array([t])
+        if self._kernel is not None:
+            return self._kernel(K.STEP, *values, time, *self._kernel_args)
+        cf, ci = self._cf, self._ci
+        violated = K.law_step(*values, time, cf, self._cs, ci)
+        if violated < 0:
+            return violated
         if self.learning:
-            compensation = self.networks.estimate(values[0], values[1], v_d, v_d_dot)
-            nn = compensation.sum(axis=0).tolist()
-            torque_raw = [f + c for f, c in zip(feedback, nn, strict=True)]
-        else:
-            compensation = self._zeros
-            torque_raw = feedback
-        torque = torque_raw.copy()
-        saturated = False
-        for i, limit in enumerate(self._limits):
-            value = torque_raw[i]
-            if value > limit or value < -limit:                    # clip to the effort limit
-                torque[i] = limit if value > 0 else -limit
-                self.n_clipped_per_joint_[i] += 1
-                saturated = True
-        if self.learning:
-            if self.anti_windup and (saturated or violated):
-                self.n_held_ += 1                                  # weights held this step
-            else:
-                self.networks.update(e_v)                          # eq. (48)
-        self.n_steps_ += 1
-        if violated:
-            self.n_violations_ += 1
-        self._last = (t - self._t0, delta, e, phi, v_d, v_d_dot, e_v, compensation, torque_raw, torque)
-        return np.array(torque)
+            cf[K.CF_COMP:K.CF_COMP + 4] = self.networks.estimate(values[0].copy(), values[1].copy(),
+                                                                 cf[K.CF_VD].copy(), cf[K.CF_VDD].copy())
+        if K.finish_step(cf, ci, violated, self.learning):
+            self.networks.update(cf[K.CF_EV].copy())                  # eq. (48)
+        return K.OK
+
+    def _raise(self, status: int, obs: Mapping[str, np.ndarray]) -> None:
+        """The ControlInputError of a failed compiled step (nothing was changed)."""
+        if K.ERR_SHAPE >= status > K.ERR_TIME_SHAPE:
+            key = OBS_KEYS[K.ERR_SHAPE - status]
+            raise ControlInputError(MESSAGES["shape"].format(key=key, n=self.n, shape=np.shape(obs[key])))
+        if status == K.ERR_TIME_SHAPE:
+            raise ControlInputError(MESSAGES["time_shape"].format(shape=np.shape(obs["time"])))
+        if status == K.ERR_TIME_NONFINITE:
+            raise ControlInputError(MESSAGES["nonfinite"].format(key="time"))
+        if K.ERR_NONFINITE >= status > K.ERR_BACKWARDS:
+            raise ControlInputError(MESSAGES["nonfinite"].format(key=OBS_KEYS[K.ERR_NONFINITE - status]))
+        t, prev = float(obs["time"][0]), float(self._cs[K.CS_TPREV])
+        if status == K.ERR_BACKWARDS:
+            raise ControlInputError(MESSAGES["backwards"].format(t=t, prev=prev))
+        if status == K.ERR_DT:
+            raise ControlInputError(MESSAGES["dt"].format(step=t - prev, dt=self.dt))
+        raise ControlInputError(f"internal: unknown step status {status}")  # pragma: no cover
 
     @property
     def last_(self) -> ControlStep | None:
         """Diagnostics of the last step (:class:`ControlStep`), or None before the first."""
-        if self._last is None:
+        if not self._ci[K.CI_STEPS]:
             return None
-        t, delta, e, phi, v_d, v_d_dot, e_v, compensation, torque_raw, torque = self._last
-        lo, hi = self._lo, self._hi
-        e = np.array(e)
+        cf, cs = self._cf, self._cs
+        delta = float(cs[K.CS_DELTA])
+        e = cf[K.CF_E].copy()
         z = e / delta
-        torque_raw, torque = np.array(torque_raw), np.array(torque)
-        return ControlStep(t, delta, e, np.array(phi), np.array(v_d), np.array(v_d_dot), np.array(e_v),
-                           np.array(compensation), torque_raw, torque, torque != torque_raw,
-                           (z <= -lo) | (z >= hi))
+        torque_raw, torque = cf[K.CF_RAW].copy(), cf[K.CF_TORQUE].copy()
+        return ControlStep(float(cs[K.CS_TIME]), delta, e, cf[K.CF_PHI].copy(), cf[K.CF_VD].copy(),
+                           cf[K.CF_VDD].copy(), cf[K.CF_EV].copy(), cf[K.CF_COMP:K.CF_COMP + 4].copy(), torque_raw,
+                           torque, torque != torque_raw, (z <= -self._lo) | (z >= self._hi))
 
     @property
     def n_clipped_(self) -> int:

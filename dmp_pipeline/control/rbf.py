@@ -38,10 +38,11 @@ Separable evaluation (the fast path)
 A Gaussian with a diagonal width is a product of one-dimensional factors, so the
 activations of a tensor grid are an outer product (:func:`grid_activations`) instead of
 2187 distances in 7-D. :class:`FastDynamicsNetworks` splits the 7 dimensions of a block into
-groups of 3 and 4: both groups' factor tables (27 and 81 values) and the block's centre
-activation are one ``exp`` of a quadratic form of the input, and the 2187 activations are
-their 27 x 81 outer product. A cross sub-grid's activations are the block's grid
-activations times the other blocks' centre activations (scalars).
+groups of 3 and 4: from the 7 x 3 factors ``exp(-((x_d - c_dj) / chi_d)^2)`` it forms both
+groups' tables (their outer products: 27 and 81 values) and the block's centre activation
+``exp(-|z|^2)``; the 2187 activations are the 27 x 81 outer product of the tables. A cross
+sub-grid's activations are the block's grid activations times the other blocks' centre
+activations (scalars).
 
 Networks and update law
 -----------------------
@@ -62,22 +63,49 @@ For Baxter (n = 7, N = 2187) that is 107,163 (M) + 214,326 (C) + 15,309 (G) + 61
 
 :class:`PlainDynamicsNetworks` is a direct transcription (full centre list, dense Euler update
 of every weight each step), :class:`FastDynamicsNetworks` the same arithmetic organised for
-speed (tested equal to 1e-11):
+speed (tested equal to 1e-11 in float64, through flushes and renormalisations):
 
 * separable activations, computed once per block and shared by the four networks;
 * the weights of each activation block stored side by side, so one matrix-vector product
-  per block (four per step) gives all four estimates, and one small matrix product reads
-  them out;
-* the ``rho`` decay of eq. (48) kept as one scalar factor per network (``W = alpha V``);
+  per block (four per step) gives all four estimates, and a small readout combines them;
+  the 7-wide r blocks (theta_dot, v_d, v_d_dot sub-grids) are stored transposed, ``(n, N)``,
+  where BLAS gemv is a few long dot products (4 us instead of 7 us each);
+* the ``rho`` decay of eq. (48) kept as one scalar factor per network (``W = alpha V``,
+  renormalised at a flush when ``alpha < 1e-6``);
 * the rank-1 updates of the last ``flush_every`` steps kept pending: their effect on a new
   output is a sum over the pending steps of kernel values ``phi_tau . phi_t``, and for a
   tensor grid ``P_tau . P_t`` is the product of the two groups' table dot products (27 and
   81 terms); every ``flush_every`` steps they are added to the weights in one matrix
-  product per block. A rank-1 update of all 398,034 weights in place (BLAS ``ger``) costs
-  about three matrix-vector products (154 us against 53 us here); the pending scheme about
-  one (30 us for the kernel sums, 29 us for the amortised flush).
+  product per block (BLAS gemm; a small compiled loop for the transposed 7-row blocks,
+  where gemm is slow).
 
-Weights may be stored in float32 (the default: 1.5x the speed of float64; torques stay
+Organisation and timings
+------------------------
+Everything a step does except the flush's gemm runs in one compiled call
+(:mod:`._kernels`, numba, no fastmath, so results are bit-identical run to run): the
+observation checks and the control law, the activations, the four BLAS mat-vec products,
+the readout with the pending kernel sums, the torque and the update bookkeeping. The
+numpy organisation it replaced spent most of its ~245 us per step in ~50 small numpy
+calls. Measured with ``benchmarks/bench_control.py`` (20 s circle, one BLAS thread, AMD
+EPYC 2-core VM shared with other jobs, load average 1.5-2.9), per step, float32 / float64
+weights:
+
+* whole step (torque + weight update): 78 / 181 us (12,700 / 5,500 steps/s), against
+  4,500-5,100 us for the benchmark's plain numpy transcription;
+* of which the four mat-vec products: 39 / 85 us (the floor of any implementation that
+  reads every weight once per step);
+* of which the flush (gemm every 32 steps), amortised: 23 / 76 us (float64 gemm runs at
+  a third of the float32 rate here);
+* the rest, ~16 / 20 us: control law, activations, readout, the kernel sums (0-5 us with
+  0-31 pending steps), the call, and cache misses after a flush;
+* the control law alone (``learning=False``), including the call: 4.7 us.
+
+A rank-1 update of all 398,034 weights in place each step (BLAS ``ger``) would cost 126 us;
+the pending scheme costs the flush plus the kernel sums (~26 us). ``flush_every`` between 16
+and 48 gives the same time (the gemm's arithmetic per weight and step is fixed; 64 hits a
+slow OpenBLAS case); 32 is kept.
+
+Weights may be stored in float32 (the default: 2.3x the speed of float64; torques stay
 within 5e-7 relative of the float64 reference over the 20 s circle, see
 ``benchmarks/bench_control.py``).
 """
@@ -93,6 +121,7 @@ import numpy as np
 from scipy.linalg import blas
 
 from ..errors import InvalidInputError
+from . import _kernels
 
 #: Networks in the order of the rows returned by ``estimate``: M-hat v_d_dot, C-hat v_d, G-hat, r-hat.
 NETWORKS = ("M", "C", "G", "r")
@@ -546,13 +575,14 @@ class FastDynamicsNetworks(_DynamicsNetworksBase):
     """M-hat, C-hat, G-hat, r-hat of eq. (41) with the update law (48), organised for speed.
 
     Same arithmetic as :class:`PlainDynamicsNetworks` (see the module docstring for the
-    organisation); outputs agree to rounding with float64 storage.
+    organisation), run by the compiled kernels of :mod:`._kernels`; outputs agree to rounding
+    with float64 storage.
 
     Activations: the n dimensions of a block are split into two groups (the first
-    ``floor(n / 2)`` and the rest); the Gaussian factor tables of both groups (27 and 81
-    values for n = 7) and the block's centre activation are one ``exp`` of a quadratic form
-    of the input (one small batched matrix product), and the block's ``nodes^n``
-    activations are the outer product of the two tables.
+    ``floor(n / 2)`` and the rest); the Gaussian factors of every dimension (``n x nodes``
+    exponentials), the two groups' tables (their outer products: 27 and 81 values for
+    n = 7) and the block's centre activation give the block's ``nodes^n`` activations as the
+    outer product of the two tables.
 
     Parameters
     ----------
@@ -563,10 +593,11 @@ class FastDynamicsNetworks(_DynamicsNetworksBase):
     config : NetworkConfig
     """
 
-    #: Column order of each block's weight matrix, and the order of the blocks' products in
-    #: the readout vector: the four r segments end up adjacent.
+    #: Column order of each block's weight matrix (the kernels rely on it).
     _COLUMNS = {0: ("M", "C", "G", "r"), 1: ("r", "C"), 2: ("r",), 3: ("r",)}
-    _Y_ORDER = (0, 2, 3, 1)
+    #: Blocks narrower than this are stored transposed, ``(w, N)``: BLAS gemv is then a few
+    #: long dot products (faster for the 7-wide r blocks; see the module docstring).
+    _TRANSPOSE_BELOW = 16
 
     def __init__(self, blocks: Sequence[GridSpec], dt: float, config: NetworkConfig | None = None) -> None:
         super().__init__(blocks, dt, config or NetworkConfig())
@@ -575,8 +606,14 @@ class FastDynamicsNetworks(_DynamicsNetworksBase):
         n, nodes = self.n, self.blocks[0].nodes
         self._dtype = np.dtype(self.config.weight_dtype)
         self._gemm = blas.sgemm if self._dtype == np.float32 else blas.dgemm
-        n_nodes = self.blocks[0].n_nodes
-        # weights: one matrix per block, the networks' segments side by side
+        N = self.blocks[0].n_nodes
+        K = self.config.flush_every
+        split = n // 2                                  # the larger group last: long inner loops
+        n1, n2 = nodes ** split, nodes ** (n - split)
+        beta = [1.0 - self.dt * self.config.gamma(m) * self.config.rho(m) for m in NETWORKS]
+        if min(beta) <= 0:
+            raise InvalidInputError("dt * gamma * rho must be < 1 for every network (explicit Euler of eq. 48)")
+        # weights: one matrix per block, the networks' segments side by side (columns)
         self._segments: dict[tuple[str, int], slice] = {}
         widths = []
         for b in range(4):
@@ -586,98 +623,82 @@ class FastDynamicsNetworks(_DynamicsNetworksBase):
                 self._segments[(name, b)] = slice(width, width + cols)
                 width += cols
             widths.append(width)
-        self._V = [np.zeros((n_nodes, w), dtype=self._dtype) for w in widths]
-        self._group_tables(n, nodes)
-        # features [x, x^2, 1] of each block's input: the log tables are a quadratic form
-        self._features = np.ones((4, 1, 2 * n + 1))
-        self._x = self._features[:, 0, :n]
-        self._x2 = self._features[:, 0, n:2 * n]
-        self._table = np.zeros((4, 1, self._n_table))
-        beta = [1.0 - self.dt * self.config.gamma(m) * self.config.rho(m) for m in NETWORKS]
-        if min(beta) <= 0:
-            raise InvalidInputError("dt * gamma * rho must be < 1 for every network (explicit Euler of eq. 48)")
-        self._beta = beta
-        self._step_gain = [self.dt * self.config.gamma(m) for m in NETWORKS]
-        K = self.config.flush_every
-        self._K = K
-        n1, n2 = self._group_sizes
-        width = max(n1, n2, n)
-        self._P = np.zeros((K, 4, n_nodes), dtype=self._dtype)           # activations of pending steps
-        self._P_view = [self._P[k].reshape(4, n1, n2) for k in range(K)]
-        # pending steps' vectors for the kernel phi_tau . phi_t, zero padded: rows 0-3 the blocks'
-        # first group tables, 4-7 their second group tables, 8-11 the networks' multipliers u
-        self._Z = np.zeros((12, K, width))
-        self._Z[10:12, :, 0] = 1.0                                        # G, r: u = 1
-        self._C = np.zeros((K, 4, 4))                                     # sub-grid coefficients (net, block)
-        self._C[:, 0, 0] = 1.0                                            # M: one block
-        self._C[:, 2, 0] = 1.0                                            # G: one block
-        self._R = np.zeros((K, 4, 4))                                     # -dt Gamma / alpha_{tau+1} * C
-        self._coef = np.zeros((K, 4, 1))
-        self._B = [np.zeros((K, w)) for w in widths]                      # flush scratch
-        self._alpha = [1.0] * 4                                           # decay factors: W = alpha V
-        self._k = 0
-        self._ready = False
-        # readout: out = A @ Y with Y the blocks' products stacked as rows of n
-        self._y_slices: dict[int, slice] = {}
-        offset = 0
-        for b in self._Y_ORDER:
-            self._y_slices[b] = slice(offset, offset + widths[b])
-            offset += widths[b]
-        # out = [A | w] @ [Y; E]: A reads the products Y (rows of n), w weights the pending e_v (E)
-        self._n_rows = offset // n
-        self._RHS = np.zeros((self._n_rows + K, n), dtype=self._dtype)
-        self._Y = self._RHS[:self._n_rows].reshape(-1)
-        self._E = self._RHS[self._n_rows:]                                # e_v of pending steps
-        self._LHS = np.zeros((4, self._n_rows + K))
-        self._A = self._LHS[:, :self._n_rows]
-        row = {key: (self._y_slices[key[1]].start + seg.start) // n for key, seg in self._segments.items()}
-        self._rows_M = slice(row[("M", 0)], row[("M", 0)] + n)
-        self._rows_C0 = slice(row[("C", 0)], row[("C", 0)] + n)
-        self._rows_C1 = slice(row[("C", 1)], row[("C", 1)] + n)
-        self._row_G = row[("G", 0)]
-        r_rows = [row[("r", b)] for b in self._Y_ORDER]
-        if r_rows != list(range(r_rows[0], r_rows[0] + 4)):  # pragma: no cover - layout invariant
-            raise InvalidInputError("internal: r rows of the readout are not adjacent")
-        self._rows_r = slice(r_rows[0], r_rows[0] + 4)
-        for view in self._P_view:
-            if not np.shares_memory(view, self._P):  # pragma: no cover - reshaping a row is a view
-                raise InvalidInputError("internal: activation buffer reshape is not a view")
+        self._widths = widths
+        self._transposed = [w < self._TRANSPOSE_BELOW for w in widths]
+        pad = 64 // self._dtype.itemsize                # blocks start on 64-byte boundaries
+        v_offsets, total = [], 0
+        for w in widths:
+            v_offsets.append(total)
+            total += -(-N * w // pad) * pad
+        raw = np.zeros(total + pad, dtype=self._dtype)
+        shift = (-raw.ctypes.data % 64) // self._dtype.itemsize
+        self._Vflat = raw[shift:shift + total]
+        self._Vstore = []                               # as stored: (N, w) or (w, N), C-ordered
+        for b, w in enumerate(widths):
+            flat = self._Vflat[v_offsets[b]:v_offsets[b] + N * w]
+            self._Vstore.append(flat.reshape((w, N) if self._transposed[b] else (N, w)))
+        self._V = [v.T if t else v for v, t in zip(self._Vstore, self._transposed, strict=True)]   # all (N, w)
+        self._P = np.zeros((4, K, N), dtype=self._dtype)               # activations of pending steps
+        self._B = np.zeros(K * sum(widths), dtype=self._dtype)          # flush coefficients
+        # sizes and offsets for the kernels
+        ni = np.zeros(_kernels.NI_SIZE, dtype=np.int64)
+        ni[_kernels.NI_N], ni[_kernels.NI_NODES], ni[_kernels.NI_SPLIT] = n, nodes, split
+        ni[_kernels.NI_N1], ni[_kernels.NI_N2], ni[_kernels.NI_NN], ni[_kernels.NI_K] = n1, n2, N, K
+        y_offsets = np.concatenate([[0], np.cumsum(widths)[:-1]])
+        for b in range(4):
+            ni[_kernels.NI_W + b] = widths[b]
+            ni[_kernels.NI_VOFF + b] = v_offsets[b]
+            ni[_kernels.NI_YOFF + b] = y_offsets[b]
+            ni[_kernels.NI_TRANS + b] = self._transposed[b]
+        ni[_kernels.NI_YSIZE] = sum(widths)
+        shapes = _kernels.nf_shapes(n, nodes, n1 + n2, K)
+        sizes = [math.prod(s) for s in shapes]
+        offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        ni[_kernels.NI_F:_kernels.NI_F + len(shapes)] = offsets
+        self._nf = np.zeros(sum(sizes))
+        self._f = [self._nf[o:o + size].reshape(shape)
+                   for o, size, shape in zip(offsets, sizes, shapes, strict=True)]
+        self._ni = ni
+        self._f[_kernels.F_MID][...] = np.stack([b.midpoint for b in self.blocks])
+        self._f[_kernels.F_CHI][...] = np.stack([b.chi for b in self.blocks])
+        self._f[_kernels.F_UNIT][...] = self.blocks[0].unit_centres()
+        self._f[_kernels.F_BETA][...] = beta
+        self._f[_kernels.F_GAIN][...] = [self.dt * self.config.gamma(m) for m in NETWORKS]
+        self._kernel = _kernels.kernel(self._dtype.name)
+        # inputs and outputs of the kernel's ESTIMATE and UPDATE modes (the controller passes its own)
+        self._io = np.zeros((_kernels.CF_ROWS, n))
+        self._io_scalars = np.zeros(_kernels.CS_SIZE)
+        self._io_counts = np.zeros(_kernels.CI_HEADER + 2 * n, dtype=np.int64)
+        self._io_time = np.zeros(1)
+        self.reset()
 
-    def _group_tables(self, n: int, nodes: int) -> None:
-        """Quadratic forms whose exponentials are the two groups' factor tables and the centre activation."""
-        split = n // 2                                  # the larger group last: long inner loops
-        groups = (range(split), range(split, n))
-        sizes = tuple(nodes ** len(g) for g in groups)
-        self._group_sizes = sizes
-        self._n_table = sizes[0] + sizes[1] + 1
-        select = np.zeros((n * (nodes + 1), self._n_table))
-        column = 0
-        for dims in groups:
-            for index in itertools.product(range(nodes), repeat=len(dims)):
-                for d, j in zip(dims, index, strict=True):
-                    select[d * (nodes + 1) + j, column] = 1.0
-                column += 1
-        select[[d * (nodes + 1) + nodes for d in range(n)], -1] = 1.0          # centre activation
-        # log table = -sum_(d, j) select[(d, j)] (s_d x_d - o_dj)^2 with s = 1 / chi and
-        # o = midpoint / chi + unit centre (0 appended for the centre activation), per block:
-        # coefficients Q (4, 2n + 1, n_table) on the features [x, x^2, 1].
-        unit = np.append(self.blocks[0].unit_centres(), 0.0)              # (nodes + 1,)
-        inv_chi = 1.0 / np.stack([b.chi for b in self.blocks])            # (4, n)
-        offset = (np.stack([b.midpoint for b in self.blocks]) * inv_chi)[:, :, None] + unit   # (4, n, nodes+1)
-        sel = select.reshape(n, nodes + 1, -1)                            # (n, nodes + 1, n_table)
-        q = np.zeros((4, 2 * n + 1, self._n_table))
-        q[:, :n] = 2.0 * np.einsum("bd,bdj,djc->bdc", inv_chi, offset, sel)
-        q[:, n:2 * n] = -np.einsum("bd,djc->bdc", inv_chi ** 2, sel)
-        q[:, 2 * n] = -np.einsum("bdj,djc->bc", offset ** 2, sel)
-        self._quadratic = q
+    @property
+    def _alpha(self) -> np.ndarray:
+        """Decay factors per network (``W = alpha V``), a view."""
+        return self._f[_kernels.F_ALPHA]
+
+    @property
+    def kernel_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(V, P, nf, ni, B)``: the networks' arguments of the compiled kernel (:func:`._kernels.kernel_py`)."""
+        return self._Vflat, self._P, self._nf, self._ni, self._B
+
+    def _call(self, mode: int, x0: np.ndarray, x1: np.ndarray, x2: np.ndarray, x3: np.ndarray) -> int:
+        return self._kernel(mode, x0, x1, x2, x3, x3, self._io_time, self._io, self._io_scalars, self._io_counts,
+                            self._Vflat, self._P, self._nf, self._ni, self._B)
 
     def reset(self) -> None:
         """All weights back to zero, no pending update."""
-        for v in self._V:
-            v[...] = 0.0
-        self._alpha = [1.0] * 4
-        self._k = 0
-        self._ready = False
+        self._Vflat[...] = 0.0
+        self._alpha[...] = 1.0
+        self._ni[_kernels.NI_PENDING] = 0
+        self._ni[_kernels.NI_READY] = 0
+
+    @staticmethod
+    def _input(name: str, value: np.ndarray, n: int) -> np.ndarray:
+        array = np.ascontiguousarray(value, dtype=float)
+        if array.shape != (n,):
+            raise InvalidInputError(f"{name} must have shape ({n},), got {array.shape}")
+        return array
 
     def estimate(self, theta: np.ndarray, theta_dot: np.ndarray, v_d: np.ndarray,
                  v_d_dot: np.ndarray) -> np.ndarray:
@@ -685,97 +706,51 @@ class FastDynamicsNetworks(_DynamicsNetworksBase):
 
         Inputs (each (n,), arrays or sequences): rad, rad/s, rad/s, rad/s^2.
         """
-        k, n = self._k, self.n
-        x = self._x
-        x[0], x[1], x[2], x[3] = theta, theta_dot, v_d, v_d_dot
-        np.multiply(x, x, out=self._x2)
-        table = np.exp(np.matmul(self._features, self._quadratic, out=self._table), out=self._table)[:, 0]
-        g0, g1, g2, g3 = table[:, -1].tolist()                     # centre activations of the 4 blocks
-        n1, n2 = self._group_sizes
-        t = table if self._dtype == table.dtype else table.astype(self._dtype)
-        # separable activations (eq. 28): outer product of the two group tables
-        np.multiply(t[:, :n1, None], t[:, None, n1:n1 + n2], out=self._P_view[k])
-        P = self._P[k]
-        y = self._Y
-        V = self._V
-        for b, rows in self._y_slices.items():
-            np.matmul(P[b], V[b], out=y[rows])
-        # readout: the rows of A pick and weight the products (alpha: decay factors)
-        aM, aC, aG, ar = self._alpha
-        A = self._A
-        np.multiply(x[3], aM, out=A[0, self._rows_M])
-        np.multiply(x[2], aC * g1, out=A[1, self._rows_C0])
-        np.multiply(x[2], aC * g0, out=A[1, self._rows_C1])
-        A[2, self._row_G] = aG
-        g23, g01 = g2 * g3, g0 * g1
-        c_r = (g1 * g23, g0 * g23, g01 * g3, g01 * g2)               # r's sub-grid coefficients
-        A[3, self._rows_r] = (ar * c_r[0], ar * c_r[2], ar * c_r[3], ar * c_r[1])   # blocks 0, 2, 3, 1
-        c = self._C[k]
-        c[1, :2] = g1, g0
-        c[3] = c_r
-        Z = self._Z
-        Z[0:4, k, :n1] = table[:, :n1]
-        Z[4:8, k, :n2] = table[:, n1:n1 + n2]
-        Z[8, k, :n], Z[9, k, :n] = x[3], x[2]
-        m = self._n_rows
-        if k:
-            # pending rank-1 updates: W_t^T phi_t gains -alpha_t sum_tau coef_tau (phi_tau . phi_t) e_tau with
-            # phi_tau . phi_t = (u_tau . u_t) sum_b c_tau[b] c_t[b] (T1_tau . T1_t)(T2_tau . T2_t)
-            dots = np.matmul(Z[:, :k], Z[:, k, :, None])[:, :, 0]     # (12, k)
-            kb = dots[0:4] * dots[4:8]                                 # (4 blocks, k) P_tau . P_t
-            # w[net, tau] = alpha_net (u_tau . u_t) sum_b R_tau[net, b] c_t[net, b] kb[b, tau]
-            np.einsum("tnb,nb,bt,nt,n->nt", self._R[:k], c, kb, dots[8:12], np.array(self._alpha),
-                      out=self._LHS[:, m:m + k])
-        out = self._LHS[:, :m + k] @ self._RHS[:m + k]
-        self._ready = True
-        return out
+        n = self.n
+        inputs = [self._input(name, value, n) for name, value in zip(BLOCKS, (theta, theta_dot, v_d, v_d_dot),
+                                                                      strict=True)]
+        self._call(_kernels.ESTIMATE, *inputs)
+        return self._io[_kernels.CF_COMP:_kernels.CF_COMP + 4].copy()
 
     def update(self, e_v: np.ndarray) -> None:
         """Eq. (48) with the inputs of the last :meth:`estimate` and the velocity error ``e_v`` (rad/s)."""
-        if not self._ready:
+        if not self._ni[_kernels.NI_READY]:
             raise InvalidInputError("call estimate() before update()")
-        k = self._k
-        self._E[k] = e_v
-        alpha = self._alpha = [a * b for a, b in zip(self._alpha, self._beta, strict=True)]
-        coef = self._coef[k]
-        coef[:, 0] = [-g / a for g, a in zip(self._step_gain, alpha, strict=True)]
-        np.multiply(coef, self._C[k], out=self._R[k])
-        self._k = k + 1
-        self._ready = False
-        if self._k == self._K:
+        e_v = self._input("e_v", e_v, self.n)
+        if self._call(_kernels.UPDATE, e_v, e_v, e_v, e_v) == _kernels.FLUSH:
             self.flush()
 
-    def _coefficients(self, name: str, b: int, out: np.ndarray | None = None) -> np.ndarray:
-        """Rows of the pending updates of one (network, block) segment, shape (k, cols) float64."""
-        k, n = self._k, self.n
-        net = NETWORKS.index(name)
-        E = self._E[:k].astype(float)
-        if name == "M":
-            rows = (self._Z[8, :k, :n, None] * E[:, None, :]).reshape(k, n * n)     # v_d_dot kron e_v
-        elif name == "C":
-            rows = (self._Z[9, :k, :n, None] * E[:, None, :]).reshape(k, n * n)     # v_d kron e_v
-        else:
-            rows = E
-        return np.multiply(self._R[:k, net, b, None], rows, out=out)
+    def _coefficients(self, mode: int = _kernels.COEFFICIENTS) -> list[np.ndarray]:
+        """Rows of the pending updates per block, ``(k, w_b)`` views of the flush buffer."""
+        k = int(self._ni[_kernels.NI_PENDING])
+        x = self._io_time
+        self._call(mode, x, x, x, x)
+        views, start = [], 0
+        for w in self._widths:
+            views.append(self._B[start:start + k * w].reshape(k, w))
+            start += k * w
+        return views
 
     def flush(self) -> None:
-        """Add the pending rank-1 updates to the stored weights (one matrix product per block)."""
-        k = self._k
+        """Add the pending rank-1 updates to the stored weights: one BLAS gemm per block, a compiled
+        loop for the narrow (transposed) blocks; then renormalise decay factors below 1e-6."""
+        k = int(self._ni[_kernels.NI_PENDING])
         if k == 0:
             return
-        for (name, b), seg in self._segments.items():
-            self._coefficients(name, b, out=self._B[b][:k, seg])
-        for b, V in enumerate(self._V):
-            # V^T <- V^T + B^T P  (B holds the negative coefficients; in place: V^T is Fortran-ordered)
-            coefficients = self._B[b][:k].astype(self._dtype)
-            self._gemm(1.0, coefficients.T, self._P[:k, b].T, beta=1.0, c=V.T, overwrite_c=True, trans_b=True)
-        self._k = 0
-        for net, alpha in enumerate(self._alpha):
-            if alpha < 1e-6:                                            # renormalise: W = alpha V
+        gemm = self._gemm
+        # the coefficients, and the transposed (narrow) blocks' update, in the kernel
+        for b, B in enumerate(self._coefficients(_kernels.FLUSH_NARROW)):
+            if not self._transposed[b]:
+                # V <- V + P^T B in place (V^T is Fortran-ordered)
+                gemm(1.0, B.T, self._P[b, :k].T, beta=1.0, c=self._Vstore[b].T, overwrite_c=True, trans_b=True)
+        self._ni[_kernels.NI_PENDING] = 0
+        alpha = self._alpha
+        for net in range(4):
+            if alpha[net] < 1e-6:                                       # renormalise: W = alpha V
                 name = NETWORKS[net]
                 for b in NETWORK_BLOCKS[name]:
-                    self._V[b][:, self._segments[(name, b)]] *= alpha
-                self._alpha[net] = 1.0
+                    self._V[b][:, self._segments[(name, b)]] *= alpha[net]
+                alpha[net] = 1.0
 
     def weights(self, network: str) -> np.ndarray:
         """Weights of one network, shape ``(n_nodes, n_multipliers, n)`` (float64 copy).
@@ -783,12 +758,14 @@ class FastDynamicsNetworks(_DynamicsNetworksBase):
         Includes the pending updates without flushing them, so reading the weights never
         changes the arithmetic of later steps.
         """
-        net, k = NETWORKS.index(network), self._k
+        net, k = NETWORKS.index(network), int(self._ni[_kernels.NI_PENDING])
         p = self.n if MATRIX_NETWORKS[network] else 1
+        coefficients = self._coefficients() if k else None
         parts = []
         for b in NETWORK_BLOCKS[network]:
-            part = self._V[b][:, self._segments[(network, b)]].astype(float)
-            if k:
-                part += self._P[:k, b].T.astype(float) @ self._coefficients(network, b)
+            seg = self._segments[(network, b)]
+            part = self._V[b][:, seg].astype(float)
+            if coefficients is not None:
+                part += self._P[b, :k].T.astype(float) @ coefficients[b][:, seg].astype(float)
             parts.append(part.reshape(-1, p, self.n))
         return self._alpha[net] * np.concatenate(parts)
