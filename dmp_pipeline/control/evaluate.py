@@ -67,6 +67,7 @@ Plus ``controller``, ``env_id``, ``seed``, ``payload_mass`` (kg), ``duration`` (
 
 from __future__ import annotations
 
+import contextlib
 import inspect
 import time
 from collections.abc import Callable, Mapping
@@ -74,6 +75,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..errors import InvalidInputError
 from .controller import CONTROLLERS, AdaptiveNeuralController, make_controller
@@ -100,7 +102,8 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
                       env_kwargs: Mapping[str, Any] | None = None,
                       controller_kwargs: Mapping[str, Any] | None = None,
                       scene_every: float | None = None,
-                      progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+                      progress: Callable[[int, int], None] | None = None,
+                      blas_threads: int | None = 1) -> dict[str, Any]:
     """Run one closed-loop episode and measure the tracking.
 
     Parameters
@@ -129,6 +132,11 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
         Also record every body's pose every this many s (for a 3-D replay of the scene).
     progress : callable, optional
         Called as ``progress(steps_done, n_steps)`` every recorded sample (progress bars).
+    blas_threads : int or None, default 1
+        BLAS threads during the episode (threadpoolctl; None leaves the pools alone). The
+        controller's weight flush is one small matrix product every 32 steps; with
+        OpenBLAS's thread pool it takes 8-15 ms instead of 0.6 ms whenever another core is
+        busy (measured on 2 cores with one busy: 2.5x against 5.7x real time).
 
     Returns
     -------
@@ -167,34 +175,37 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
         physics = unwrapped.physics
         scene_stride = max(1, int(round(scene_every / dt))) if scene_every else 0
         done = n_steps
+        blas_limit = (threadpool_limits(blas_threads, user_api="blas") if blas_threads
+                      else contextlib.nullcontext())
         start = time.perf_counter()
-        for k in range(n_steps):
-            errors[k] = obs["qpos"] - obs["q_ref"]
-            tau = ctrl.step(obs)
-            torques[k] = tau
-            if k % stride == 0:
-                series["t"].append(k * dt)
-                series["q"].append(obs["qpos"])
-                series["q_ref"].append(obs["q_ref"])
-                series["tau"].append(np.array(tau, dtype=float))
-                series["tool_pos"].append(physics.tool_position())
-                if progress is not None:
-                    progress(k, n_steps)
-                if adaptive:
-                    series["compensation"].append(ctrl.last_.compensation.sum(axis=0))
-                    series["w_g_column_norms"].append(ctrl.weight_column_norms("G"))
-                else:
-                    series["compensation"].append(np.full(n, np.nan))
-                    series["w_g_column_norms"].append(np.full(n, np.nan))
-            if scene_stride and k % scene_stride == 0:
-                series["scene_t"].append(k * dt)
-                series["body_pos"].append(data.xpos.copy())
-                series["body_quat"].append(data.xquat.copy())
-            obs, _, terminated, truncated, _ = env.step(tau)
-            saturated[k] = np.abs(data.qfrc_actuator[dof]) >= limits * (1 - 1e-9)
-            if terminated or truncated:
-                done = k + 1
-                break
+        with blas_limit:
+            for k in range(n_steps):
+                errors[k] = obs["qpos"] - obs["q_ref"]
+                tau = ctrl.step(obs)
+                torques[k] = tau
+                if k % stride == 0:
+                    series["t"].append(k * dt)
+                    series["q"].append(obs["qpos"])
+                    series["q_ref"].append(obs["q_ref"])
+                    series["tau"].append(np.array(tau, dtype=float))
+                    series["tool_pos"].append(physics.tool_position())
+                    if progress is not None:
+                        progress(k, n_steps)
+                    if adaptive:
+                        series["compensation"].append(ctrl.last_.compensation.sum(axis=0))
+                        series["w_g_column_norms"].append(ctrl.weight_column_norms("G"))
+                    else:
+                        series["compensation"].append(np.full(n, np.nan))
+                        series["w_g_column_norms"].append(np.full(n, np.nan))
+                if scene_stride and k % scene_stride == 0:
+                    series["scene_t"].append(k * dt)
+                    series["body_pos"].append(data.xpos.copy())
+                    series["body_quat"].append(data.xquat.copy())
+                obs, _, terminated, truncated, _ = env.step(tau)
+                saturated[k] = np.abs(data.qfrc_actuator[dof]) >= limits * (1 - 1e-9)
+                if terminated or truncated:
+                    done = k + 1
+                    break
         wall = time.perf_counter() - start
         errors[done] = obs["qpos"] - obs["q_ref"]
         errors, torques, saturated = errors[:done + 1], torques[:done], saturated[:done]
