@@ -14,9 +14,11 @@ A run directory (``baxter-lfd run``) holds::
         report/*.png             figures (``baxter-lfd report``)
 
 Every file is written to a temporary name in the destination directory and renamed into
-place, so an interrupted command never leaves a half-written file a later command would
-accept. ``manifest.json`` is written first with ``"status": "running"`` and rewritten with
-``"complete"`` (or ``"failed"``) at the end.
+place (:func:`dmp_pipeline._npz.atomic_output`, with the usual mode ``0o666 & ~umask``), so an
+interrupted command never leaves a half-written file a later command would accept.
+``manifest.json`` is written first with ``"status": "running"`` and rewritten with
+``"complete"`` (or ``"failed"``) at the end; ``baxter-lfd report`` refuses a run that is not
+``"complete"``.
 """
 
 from __future__ import annotations
@@ -24,14 +26,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from dmp_pipeline._npz import load_npz_checked, save_npz_atomic
+from dmp_pipeline._npz import atomic_output, load_npz_checked, save_npz_atomic
 
 MANIFEST = "manifest.json"
 METRICS = "metrics.json"
@@ -76,20 +77,12 @@ def to_jsonable(value: Any) -> Any:
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    path = Path(path)
-    directory = path.parent if str(path.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Write ``text`` (UTF-8) to ``path`` through a temporary file and a rename
+    (:func:`dmp_pipeline._npz.atomic_output`: mode ``0o666 & ~umask``, nothing left behind on
+    an error, ``InvalidInputError`` naming ``path`` if it cannot be written)."""
+    data = text.encode("utf-8")
+    with atomic_output(path) as handle:
+        handle.write(data)
 
 
 def write_json_atomic(path: str | os.PathLike, value: Any) -> None:

@@ -14,13 +14,14 @@ several recordings can live in one process). It writes an ``.rrd`` file (``--rer
     # close(): default blueprint, flush, atomic rename of the temporary file onto run.rrd
 
 The file is written to a hidden temporary file next to its destination
-(``.<name>.<random>.tmp``) and renamed into place by :meth:`RunRecording.close`; on an
+(``.<name>.<random>.tmp``, :class:`dmp_pipeline._npz.AtomicFile`, the same writer as every other
+output: mode ``0o666 & ~umask``) and renamed into place by :meth:`RunRecording.close`; on an
 exception inside the ``with`` block (or if the object is dropped without ``close``) the
 temporary file is deleted, so an interrupted command never leaves a half-written ``.rrd``.
 Without a path and without ``spawn`` the recording is a no-op: every ``log_*`` returns at once.
 ``spawn=True`` starts a viewer only where one can open a window (on Linux: ``DISPLAY`` or
 ``WAYLAND_DISPLAY`` set); otherwise, or if the viewer does not start, it prints a one-line
-warning on stderr and goes on without it.
+warning on stderr (unless ``quiet=True``) and goes on without it.
 
 Timelines
 ---------
@@ -77,6 +78,8 @@ the DemoSet's ``names`` (or ``dof<j>``). ``<joint>`` is a joint name, ``<case>``
 | `scene/<case>/tool_path` | LineStrips3D | static | the whole tool path (m) |
 | `scene/<case>/ink` | LineStrips3D | static | the drawing's ink trace on the paper (m) |
 | `text/<path>` | TextDocument | static | texts: the summary table, the scenario, ... |
+| `text/environments` | TextDocument | static | `log_environments`: Markdown table of environments (id, summary) |
+| `report/<path>` | EncodedImage | static | `log_image`: a PNG file, e.g. a figure of `baxter-lfd report` |
 
 `<shape>` is `boxes` (Boxes3D: boxes, planes as flat boxes, meshes as their bounding boxes),
 `ellipsoids` (Ellipsoids3D: ellipsoids and spheres), `capsules` (Capsules3D) or `cylinders`
@@ -94,7 +97,7 @@ Default blueprint (:meth:`RunRecording.send_blueprint`, also sent by ``close``):
 of each case on the left (tabs), on the right tabs for the demonstrations and trajectories
 (one plot per DOF), the model (one (phase, f) plot per DOF), each tracking case (per joint:
 q against q_ref, and e with +-delta; plus the NN compensation, W-hat_G column norms and
-torques) and the texts; the time panel on the ``time`` timeline.
+torques), the texts and the report figures; the time panel on the ``time`` timeline.
 """
 
 from __future__ import annotations
@@ -103,7 +106,6 @@ import os
 import shutil
 import socket
 import sys
-import tempfile
 import time
 import weakref
 from collections.abc import Mapping, Sequence
@@ -114,6 +116,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from dmp_pipeline._npz import AtomicFile
 from dmp_pipeline.demos import BAXTER_ARM_JOINTS
 from dmp_pipeline.dmp import forcing_targets, phase
 from dmp_pipeline.models import GMMDMP
@@ -198,12 +201,9 @@ def _viewer_executable() -> str | None:
     return str(candidate) if candidate.exists() else shutil.which("rerun")
 
 
-def _discard(path: str) -> None:
-    """Remove ``path`` if it exists (a temporary recording that was not closed)."""
-    try:
-        os.unlink(path)
-    except OSError:
-        pass
+def _markdown_cell(value: Any) -> str:
+    """``value`` as one cell of a Markdown table (pipes escaped, on one line)."""
+    return " ".join(str(value).split()).replace("|", "\\|")
 
 
 def dof_keys(n_dof: int, space: str, names: Sequence[str] | None = None) -> tuple[str, ...]:
@@ -429,6 +429,8 @@ class RunRecording:
         The rerun application id (the viewer keeps one blueprint per application).
     recording_name : str, optional
         Shown by the viewer (e.g. the run directory's name).
+    quiet : bool
+        No warning on stderr when the viewer cannot start (the CLI's ``--quiet``).
 
     Attributes
     ----------
@@ -441,9 +443,11 @@ class RunRecording:
     """
 
     def __init__(self, path: str | os.PathLike | None = None, *, spawn: bool = False,
-                 application_id: str = "baxter-lfd", recording_name: str | None = None) -> None:
+                 application_id: str = "baxter-lfd", recording_name: str | None = None,
+                 quiet: bool = False) -> None:
         self.path: Path | None = Path(path) if path is not None else None
-        self._tmp: Path | None = None
+        self.quiet = quiet
+        self._file: AtomicFile | None = None
         self._finalizer: weakref.finalize | None = None
         self._rec: rr.RecordingStream | None = None
         self._closed = False
@@ -456,6 +460,7 @@ class RunRecording:
         self._scenes: list[str] = []
         self._paths3d: list[str] = []
         self._texts: list[str] = []
+        self._images: list[str] = []
         self._grpc = False
         self.log_seconds = 0.0                      # time spent in log_* (s), for reports
         if self.path is None and not spawn:
@@ -463,12 +468,10 @@ class RunRecording:
         rec = rr.RecordingStream(application_id)
         sinks: list[Any] = []
         if self.path is not None:
-            fd, tmp = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".tmp",
-                                       dir=self.path.parent if str(self.path.parent) else ".")
-            os.close(fd)
-            self._tmp = Path(tmp)
-            self._finalizer = weakref.finalize(self, _discard, tmp)
-            sinks.append(rr.FileSink(tmp))
+            self._file = AtomicFile(path, open_file=False)         # InvalidInputError if not writable
+            self.path = self._file.path
+            self._finalizer = weakref.finalize(self, self._file.discard)
+            sinks.append(rr.FileSink(str(self._file.tmp)))
         url = self._spawn_viewer(rec) if spawn else None
         if url is not None:
             sinks.append(rr.GrpcSink(url))
@@ -487,25 +490,35 @@ class RunRecording:
         """False for a no-op recording and after :meth:`close`."""
         return self._rec is not None
 
-    @staticmethod
-    def _spawn_viewer(rec: rr.RecordingStream, port: int = VIEWER_PORT) -> str | None:
+    def _viewer_warning(self, message: str) -> None:
+        """A one-line warning about the viewer, unless :attr:`quiet`."""
+        if not self.quiet:
+            _warn(message)
+
+    def _spawn_viewer(self, rec: rr.RecordingStream, port: int = VIEWER_PORT) -> str | None:
         """Start a viewer (or find one on ``port``); its gRPC URL, or None with a warning."""
         if not _display_available():
-            _warn("no display (DISPLAY/WAYLAND_DISPLAY unset): not starting the rerun viewer; "
-                  "open the .rrd file with `rerun FILE.rrd` on a machine with a display")
+            if self.path is None:
+                self._viewer_warning("no viewer can start here (no display); "
+                                     "pass --rerun FILE.rrd to keep a recording")
+            else:
+                self._viewer_warning(f"no display (DISPLAY/WAYLAND_DISPLAY unset): not starting the rerun "
+                                     f"viewer; open the recording with `rerun {self.path}` on a machine "
+                                     "with a display")
             return None
         executable = _viewer_executable()
         if executable is None:
-            _warn("the rerun viewer executable was not found (pip install rerun-sdk): no viewer")
+            self._viewer_warning("the rerun viewer executable was not found (pip install rerun-sdk): no viewer")
             return None
         try:
             rr.spawn(port=port, connect=False, executable_path=executable, hide_welcome_screen=True,
                      recording=rec)
         except Exception as exc:                       # any failure: go on without a viewer
-            _warn(f"could not start the rerun viewer ({str(exc).splitlines()[0] if str(exc) else exc!r})")
+            self._viewer_warning(
+                f"could not start the rerun viewer ({str(exc).splitlines()[0] if str(exc) else exc!r})")
             return None
         if not _port_open(port):
-            _warn(f"the rerun viewer did not start (nothing listens on port {port}): no viewer")
+            self._viewer_warning(f"the rerun viewer did not start (nothing listens on port {port}): no viewer")
             return None
         return f"rerun+http://127.0.0.1:{port}/proxy"
 
@@ -525,14 +538,11 @@ class RunRecording:
                 try:
                     rec.flush(timeout_sec=10.0 if self._grpc else 1e38)
                 except RuntimeError as exc:            # a viewer that went away: the file is fine
-                    _warn(f"rerun: {str(exc).splitlines()[0]}")
+                    self._viewer_warning(f"rerun: {str(exc).splitlines()[0]}")
             finally:
                 rec.disconnect()
-            if self._tmp is not None and self.path is not None:
-                umask = os.umask(0)
-                os.umask(umask)
-                os.chmod(self._tmp, 0o666 & ~umask)      # mkstemp's 0600 -> the usual file mode
-                os.replace(self._tmp, self.path)
+            if self._file is not None:
+                self._file.commit()                    # fsync, mode 0o666 & ~umask, rename onto path
                 if self._finalizer is not None:
                     self._finalizer.detach()
         except BaseException:
@@ -846,6 +856,32 @@ class RunRecording:
             self._texts.append(entity)
         self._timed(start)
 
+    def log_environments(self, rows: Sequence[Mapping[str, Any]]) -> None:
+        """The environments (e.g. of ``baxter-lfd envs``) as a static Markdown table at
+        ``text/environments``: one row per ``{"id": ..., "summary": ...}``."""
+        if self._rec is None:
+            return
+        lines = ["| id | summary |", "|---|---|"]
+        lines += [f"| {_markdown_cell(row.get('id', ''))} | {_markdown_cell(row.get('summary', ''))} |"
+                  for row in rows]
+        self.log_text("environments", "\n".join(lines))
+
+    # ------------------------------------------------------------------ images
+    def log_image(self, path: str, png_file: str | os.PathLike) -> None:
+        """A PNG file (e.g. a figure of ``baxter-lfd report``) as a static
+        :class:`rerun.EncodedImage` at ``report/<path>``."""
+        if self._rec is None:
+            return
+        start = time.perf_counter()
+        path = path.strip("/")
+        path = path[len("report/"):] if path.startswith("report/") else path
+        entity = "report/" + "/".join(_part(part) for part in path.split("/"))
+        self._rec.log(entity, rr.EncodedImage(contents=Path(png_file).read_bytes(), media_type="image/png"),
+                      static=True)
+        if entity not in self._images:
+            self._images.append(entity)
+        self._timed(start)
+
     # ------------------------------------------------------------------ blueprint
     def send_blueprint(self) -> None:
         """Send the default blueprint for what was logged so far (also done by :meth:`close`)."""
@@ -865,6 +901,9 @@ class RunRecording:
             tabs.append(rrb.Grid(*views, name="model (phase, f)"))
         tabs += [self._tracking_tab(case, logged) for case, logged in self._cases.items()]
         tabs += [rrb.TextDocumentView(name=entity[len("text/"):], origin=entity) for entity in self._texts]
+        if self._images:
+            tabs.append(rrb.Tabs(*[rrb.Spatial2DView(name=entity[len("report/"):], origin=entity)
+                                   for entity in self._images], name="report"))
         scenes = [self._scene_view(case) for case in self._scenes]
         if not scenes and self._paths3d:
             scenes.append(rrb.Spatial3DView(name="task space", origin="/", contents=list(self._paths3d)))

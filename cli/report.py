@@ -3,7 +3,9 @@
 :func:`make_report` reads a run directory (layout of :mod:`cli.artifacts`) and writes PNG
 figures into ``RUN_DIR/report`` (or another folder), each atomically. It draws every figure
 the run's contents allow and skips the others (a run without a retargeted trajectory gets no
-Fig. 11, a tracking case without NN learning no Fig. 8):
+Fig. 11, a tracking case without NN learning no Fig. 8). It refuses a run whose manifest status
+is not ``"complete"`` (a killed or failed run: its artefacts may be partial) and a run with
+nothing to draw:
 
 =============================== =========== ========================================================
 file                            paper       content
@@ -44,7 +46,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -53,6 +54,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from dmp_pipeline import DemoSet, Trajectory
+from dmp_pipeline._npz import atomic_output
 from dmp_pipeline.errors import InvalidInputError
 
 from . import artifacts
@@ -168,15 +170,25 @@ def _named_artifacts(run_dir: Path, entries: Any) -> dict[str, Path]:
     return {name: path for name, path in found.items() if path is not None}
 
 
-def load_run(run_dir: str | os.PathLike) -> RunContents:
+def _first_line(value: Any) -> str:
+    """``value`` as text on one line (its first non-empty line), without a trailing ``": "``."""
+    lines = [line.strip() for line in str(value).splitlines() if line.strip()]
+    return lines[0].rstrip(": ") if lines else ""
+
+
+def load_run(run_dir: str | os.PathLike, *, allow_incomplete: bool = False) -> RunContents:
     """Read the manifest, metrics, demonstrations, trajectories and tracking files of a run.
 
     Artefacts the manifest does not list, or whose file is missing, are left out. Raises
     :class:`InvalidInputError` (one line, naming the path) for a missing run directory, a
-    missing or unreadable ``manifest.json``, a manifest whose ``format`` is not
-    ``"baxter-lfd/run"``, and for a listed file that is corrupted.
+    path that is a file, a missing or unreadable ``manifest.json``, a manifest whose
+    ``format`` is not ``"baxter-lfd/run"``, a run whose ``status`` is not ``"complete"``
+    (``"running"`` after a kill, ``"failed"`` after an error or Ctrl-C: its artefacts may be
+    partial; ``allow_incomplete=True`` reads it anyway), and for a listed file that is corrupted.
     """
     path = Path(run_dir)
+    if path.exists() and not path.is_dir():
+        raise InvalidInputError(f"{path}: not a run directory (a file)")
     if not path.is_dir():
         raise InvalidInputError(f"{path}: no such run directory")
     manifest_path = path / artifacts.MANIFEST
@@ -186,6 +198,12 @@ def load_run(run_dir: str | os.PathLike) -> RunContents:
     if manifest.get("format") != artifacts.RUN_FORMAT:
         raise InvalidInputError(f"{manifest_path}: not a baxter-lfd run (format {manifest.get('format')!r}, "
                                 f"expected {artifacts.RUN_FORMAT!r})")
+    status = manifest.get("status")
+    if status != "complete" and not allow_incomplete:
+        detail = f"status {_first_line(status)}" if status is not None else "no status"
+        error = _first_line(manifest.get("error", ""))
+        raise InvalidInputError(f"{path}: the run did not complete ({detail}{': ' + error if error else ''}); "
+                                "its artefacts may be partial")
     metrics_path = path / artifacts.METRICS
     metrics = _read_json(metrics_path, "metrics") if metrics_path.is_file() else {}
     listed = manifest.get("artifacts") if isinstance(manifest.get("artifacts"), dict) else {}
@@ -231,18 +249,9 @@ class _Canvas:
 
 
 def _save_png_atomic(fig: Figure, path: Path, dpi: int) -> None:
-    """Write ``fig`` as a PNG to ``path`` through a temporary file in the same folder."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            fig.savefig(handle, format="png", dpi=dpi)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    """Write ``fig`` as a PNG to ``path`` atomically (:func:`dmp_pipeline._npz.atomic_output`)."""
+    with atomic_output(path) as handle:
+        fig.savefig(handle, format="png", dpi=dpi)
 
 
 def _style(ax: Axes, title: str | None = None, xlabel: str | None = None, ylabel: str | None = None) -> None:
@@ -651,18 +660,27 @@ def make_report(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = 
     Raises
     ------
     InvalidInputError
-        For a missing run directory, a missing or foreign manifest (see :func:`load_run`), a
-        bad ``dpi``, or when matplotlib is not installed.
+        For a missing run directory or a file, a missing or foreign manifest, a run that did
+        not complete (see :func:`load_run`), a run with nothing to draw (no demonstrations,
+        trajectories or tracking series), a bad ``dpi``, an ``out_dir`` that cannot be created
+        or written, or when matplotlib is not installed.
     """
     if isinstance(dpi, bool) or not isinstance(dpi, (int, np.integer)) or dpi <= 0:
         raise InvalidInputError(f"dpi must be a positive int, got {dpi!r}")
     run = load_run(run_dir)
     figure_type, canvas_type = _import_matplotlib()
     canvas = _Canvas(figure_type, canvas_type, int(dpi))
+    plan = _figure_plan(run, canvas)
+    if not plan:
+        raise InvalidInputError(f"{run.path}: nothing to draw "
+                                "(no demonstrations, trajectories or tracking series)")
     target = Path(out_dir) if out_dir is not None else run.path / artifacts.REPORT
-    target.mkdir(parents=True, exist_ok=True)
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InvalidInputError(f"cannot create the report folder {target}: {exc.strerror or exc}") from None
     written = []
-    for name, build in _figure_plan(run, canvas):
+    for name, build in plan:
         fig = build()
         path = target / name
         _save_png_atomic(fig, path, int(dpi))

@@ -212,6 +212,9 @@ class DemoSet:
         angles in rad). ``arm`` picks ``"left"`` or ``"right"``; ``joints``
         picks a subset of ``s0, s1, e0, e1, w0, w1, w2`` (or full column names);
         by default all seven joints of the arm, in that order.
+
+        Errors name the file and, for a bad row, its 1-based line number (e.g.
+        ``rec.csv, line 7: malformed CSV row (left_e0 = 'abc' is not a number)``).
         """
         if isinstance(paths, (str, os.PathLike)):
             paths = [paths]
@@ -222,13 +225,21 @@ class DemoSet:
         if not wanted:
             raise InvalidInputError("joints must name at least one joint")
         columns = [j if j.startswith(("left_", "right_")) else f"{arm}_{j}" for j in wanted]
+        window, order = _check_savgol(savgol_window, savgol_order)
+        if not paths:
+            raise InvalidInputError("empty demonstration set: give at least one CSV file")
         times, positions = [], []
         for path in paths:
             t, q = _read_recorder_csv(Path(path), columns)
+            if t.size < window:
+                raise InvalidInputError(f"{path}: {t.size} samples, fewer than the filter window "
+                                        f"savgol_window={window}")
             times.append(t)
             positions.append(q)
-        return cls(times, positions, names=columns,
-                   savgol_window=savgol_window, savgol_order=savgol_order)
+        try:
+            return cls(times, positions, names=columns, savgol_window=window, savgol_order=order)
+        except InvalidInputError as exc:               # not expected after the checks above
+            raise InvalidInputError(f"{', '.join(str(p) for p in paths)}: {exc}") from None
 
     @classmethod
     def from_lasa(
@@ -391,28 +402,61 @@ def lasa_shape_names() -> list[str]:
 
 
 def _read_recorder_csv(path: Path, columns: list[str]) -> tuple[np.ndarray, np.ndarray]:
-    """Parse one ``joint_recorder`` CSV: returns times (T,) and the chosen columns (T, n)."""
+    """Parse one ``joint_recorder`` CSV: returns times (T,) and the chosen columns (T, n).
+
+    Every error is one line naming the file and, for a bad row, its 1-based line number:
+    a row with another number of fields than the header, a value that is not a number or is
+    NaN/inf, a time that is not after the previous row's."""
+    if path.is_dir():
+        raise InvalidInputError(f"{path}: is a directory, expected a CSV file")
     if not path.is_file():
         raise InvalidInputError(f"{path}: no such file")
+    rows: list[tuple[int, list[str]]] = []          # (line number, fields)
     try:
-        with path.open(newline="") as handle:
-            rows = list(csv.reader(handle))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidInputError(f"{path}: cannot read CSV ({exc})") from None
+        with path.open(newline="", encoding="utf-8-sig") as handle:
+            reader = csv.reader(handle)
+            try:
+                for row in reader:
+                    rows.append((reader.line_num, row))
+            except csv.Error as exc:
+                raise InvalidInputError(f"{path}, line {reader.line_num}: malformed CSV ({exc})") from None
+    except UnicodeDecodeError as exc:
+        raise InvalidInputError(f"{path}: not a text CSV file ({exc.reason} at byte {exc.start})") from None
+    except OSError as exc:
+        raise InvalidInputError(f"{path}: cannot read CSV ({exc.strerror or exc})") from None
     if not rows:
         raise InvalidInputError(f"{path}: empty CSV file")
-    header = [name.strip() for name in rows[0]]
+    header = [name.strip() for name in rows[0][1]]
     if "time" not in header:
         raise InvalidInputError(f"{path}: not a joint_recorder CSV (no 'time' column in header)")
     missing = [c for c in columns if c not in header]
     if missing:
         raise InvalidInputError(f"{path}: column(s) {', '.join(missing)} not in the CSV header")
-    wanted = [header.index("time")] + [header.index(c) for c in columns]
-    body = [row for row in rows[1:] if any(cell.strip() for cell in row)]
-    try:
-        data = np.array([[float(row[k]) for k in wanted] for row in body], dtype=float)
-    except (ValueError, IndexError) as exc:
-        raise InvalidInputError(f"{path}: malformed CSV row ({exc})") from None
+    names = ["time", *columns]
+    wanted = [header.index(name) for name in names]
+    body = [(line, row) for line, row in rows[1:] if any(cell.strip() for cell in row)]
+    data = np.empty((len(body), len(wanted)))
+    for r, (line, row) in enumerate(body):
+        if len(row) != len(header):
+            raise InvalidInputError(f"{path}, line {line}: malformed CSV row ({len(row)} field"
+                                    f"{'s' if len(row) != 1 else ''}, the header has {len(header)})")
+        for k, (name, index) in enumerate(zip(names, wanted, strict=True)):
+            cell = row[index].strip()
+            try:
+                value = float(cell)
+            except ValueError:
+                raise InvalidInputError(
+                    f"{path}, line {line}: malformed CSV row ({name} = {cell!r} is not a number)") from None
+            if not np.isfinite(value):
+                raise InvalidInputError(f"{path}, line {line}: {name} is {cell!r} (NaN or inf)")
+            data[r, k] = value
     if data.shape[0] == 0:
         raise InvalidInputError(f"{path}: the CSV has a header but no samples")
+    steps = np.diff(data[:, 0])
+    if np.any(steps <= 0):
+        k = int(np.argmax(steps <= 0)) + 1
+        (before, _), (line, _) = body[k - 1], body[k]
+        what = "repeats" if steps[k - 1] == 0 else "is before"
+        raise InvalidInputError(f"{path}, line {line}: time {data[k, 0]:g} s {what} line {before}'s "
+                                f"({data[k - 1, 0]:g} s); times must be strictly increasing")
     return data[:, 0], data[:, 1:]

@@ -7,7 +7,7 @@ import os
 import numpy as np
 import pytest
 
-from dmp_pipeline import DemoSet, Trajectory
+from dmp_pipeline import DemoSet, InvalidInputError, Trajectory
 
 BAXTER_JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
 
@@ -120,8 +120,9 @@ def test_failed_save_keeps_the_old_file_and_leaves_no_temporary(tmp_path, monkey
         raise OSError("disk full")                         # ... interrupted by an error
 
     monkeypatch.setattr(np, "savez", half_written_then_crash)
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(InvalidInputError, match="disk full") as info:   # an OSError, named by the destination
         DemoSet.from_arrays([np.ones((30, 3))], dt=0.05).save(path)
+    assert str(info.value) == f"cannot write {path}: disk full"
     monkeypatch.undo()
     assert os.listdir(tmp_path) == ["demos.npz"]
     assert DemoSet.load(path) == old

@@ -153,14 +153,26 @@ def test_csv_missing_file_among_several(write_recorder_csv, tmp_path):
         DemoSet.from_csv([good, tmp_path / "absent.csv"])
 
 
-@pytest.mark.parametrize("line", [
-    "0.5," + ",".join(["abc"] * 16),                           # non-numeric
-    "0.5,0.1,0.2",                                             # too few fields
-    "0.5;" + ";".join(["0.1"] * 16),                           # wrong delimiter
-], ids=["non_numeric", "short_row", "wrong_delimiter"])
-def test_csv_malformed_row(write_recorder_csv, line):
+@pytest.mark.parametrize("line, reason", [
+    ("0.5," + ",".join(["abc"] * 16), "left_s0 = 'abc' is not a number"),            # non-numeric
+    ("0.5,0.1,0.2", "3 fields, the header has 17"),                                # too few fields
+    ("0.5;" + ";".join(["0.1"] * 16), "1 field, the header has 17"),                 # wrong delimiter
+    ("0.5," + ",".join(["0.1"] * 17), "18 fields, the header has 17"),               # too many fields
+    ("x," + ",".join(["0.1"] * 16), "time = 'x' is not a number"),                   # text time
+    ("0.5,0.1,," + ",".join(["0.1"] * 14), "left_s1 = '' is not a number"),          # empty cell
+], ids=["non_numeric", "short_row", "wrong_delimiter", "long_row", "text_time", "empty_cell"])
+def test_csv_malformed_row(write_recorder_csv, line, reason):
+    """The message names the file and the 1-based line (header = line 1, 40 samples, the bad row
+    is line 42), not Python's "list index out of range"."""
     path = write_recorder_csv(extra_lines=[line])
-    with pytest.raises(InvalidInputError, match="malformed CSV row"):
+    with pytest.raises(InvalidInputError) as info:
+        DemoSet.from_csv(path)
+    assert str(info.value) == f"{path}, line 42: malformed CSV row ({reason})"
+
+
+def test_csv_bad_row_line_number_counts_blank_lines(write_recorder_csv, recorder_rows):
+    path = write_recorder_csv(data=recorder_rows(3), extra_lines=["", "", "0.9,1,2"])
+    with pytest.raises(InvalidInputError, match=r"recording\.csv, line 7: malformed CSV row \(3 fields"):
         DemoSet.from_csv(path)
 
 
@@ -174,12 +186,52 @@ def test_csv_header_only_and_empty_file(write_recorder_csv, tmp_path):
 
 
 def test_csv_nan_sample_and_too_few_rows(write_recorder_csv, recorder_rows):
+    """Errors found after parsing name the file (and the line), not "demo 0"."""
     data = recorder_rows()
     data[5, 3] = np.nan
-    with pytest.raises(InvalidInputError, match="NaN or inf"):
-        DemoSet.from_csv(write_recorder_csv(data=data))
-    with pytest.raises(InvalidInputError, match="fewer than the filter window"):
-        DemoSet.from_csv(write_recorder_csv(data=recorder_rows(5)))
+    path = write_recorder_csv(data=data)
+    with pytest.raises(InvalidInputError) as info:
+        DemoSet.from_csv(path)
+    assert str(info.value) == f"{path}, line 7: left_e0 is 'nan' (NaN or inf)"
+    short = write_recorder_csv("short.csv", data=recorder_rows(5))
+    with pytest.raises(InvalidInputError) as info:
+        DemoSet.from_csv(short)
+    assert str(info.value) == f"{short}: 5 samples, fewer than the filter window savgol_window=11"
+    with pytest.raises(InvalidInputError, match=r"short\.csv: 5 samples, .*savgol_window=7"):
+        DemoSet.from_csv([write_recorder_csv("ok.csv"), short], savgol_window=7)
+
+
+@pytest.mark.parametrize("row, earlier, message", [
+    (6, 5, "time 0.05 s repeats line 7's (0.05 s)"),
+    (6, 2, "time 0.02 s is before line 7's (0.05 s)"),
+], ids=["duplicate", "decreasing"])
+def test_csv_non_increasing_times_name_the_line(write_recorder_csv, recorder_rows, row, earlier, message):
+    data = recorder_rows()
+    data[row, 0] = data[earlier, 0]                     # sample `row` is on line row + 2
+    path = write_recorder_csv(data=data)
+    with pytest.raises(InvalidInputError) as info:
+        DemoSet.from_csv(path)
+    assert str(info.value) == f"{path}, line {row + 2}: {message}; times must be strictly increasing"
+
+
+def test_csv_directory_and_binary_file(tmp_path):
+    with pytest.raises(InvalidInputError) as info:
+        DemoSet.from_csv(tmp_path)
+    assert str(info.value) == f"{tmp_path}: is a directory, expected a CSV file"
+    binary = tmp_path / "noise.csv"
+    binary.write_bytes(b"time,left_s0\n" + bytes(range(128, 256)))
+    with pytest.raises(InvalidInputError, match=r"noise\.csv: not a text CSV file \(invalid start byte"):
+        DemoSet.from_csv(binary, joints=["left_s0"])
+
+
+def test_csv_errors_are_one_line(write_recorder_csv, recorder_rows):
+    data = recorder_rows()
+    data[3, 0] = np.inf
+    for path in (write_recorder_csv(data=data), write_recorder_csv("b.csv", extra_lines=["1,2"])):
+        with pytest.raises(InvalidInputError) as info:
+            DemoSet.from_csv(path)
+        assert str(path) in str(info.value) and "\n" not in str(info.value)
+        assert "demo 0" not in str(info.value)
 
 
 def test_csv_bad_arm_and_joints(write_recorder_csv):
@@ -215,8 +267,43 @@ LOADERS = {"DemoSet": DemoSet.load, "GMMDMP": GMMDMP.load, "LWRDMP": LWRDMP.load
 def test_random_bytes(tmp_path, loader):
     path = tmp_path / "noise.npz"
     path.write_bytes(np.random.default_rng(0).bytes(2000))
-    with pytest.raises(InvalidInputError, match="not a readable .npz file"):
+    with pytest.raises(InvalidInputError) as info:
         LOADERS[loader](path)
+    assert str(info.value) == (f"{path}: not a .npz file (binary data without the zip signature, "
+                               "not a readable .npz archive)")
+
+
+@pytest.mark.parametrize("content, kind", [
+    (b'{"format": "baxter-lfd/demoset", "version": 1}\n', "JSON text"),
+    (b"not a zip archive at all", "text"),
+    (b"", "the file is empty"),
+], ids=["json", "text", "empty"])
+def test_a_file_that_is_no_npz_archive(tmp_path, content, kind):
+    """Bug: numpy's message was passed on, advising to "load it unsafely using allow_pickle"."""
+    path = tmp_path / "x.npz"
+    path.write_bytes(content)
+    for load in LOADERS.values():
+        with pytest.raises(InvalidInputError) as info:
+            load(path)
+        assert str(info.value) == f"{path}: not a .npz file ({kind}, not a readable .npz archive)"
+        assert "pickle" not in str(info.value)
+
+
+def test_a_directory_is_not_a_npz_file(tmp_path):
+    """Bug: a directory was reported as "no such file"."""
+    for load in LOADERS.values():
+        with pytest.raises(InvalidInputError) as info:
+            load(tmp_path)
+        assert str(info.value) == f"{tmp_path}: is a directory, expected a .npz file"
+
+
+def test_pickled_objects_inside_an_npz_are_refused_without_advice(tmp_path):
+    path = tmp_path / "objects.npz"
+    np.savez(path, format=np.array("baxter-lfd/demoset"), x=np.array([{"a": 1}], dtype=object))
+    with pytest.raises(InvalidInputError) as info:
+        DemoSet.load(path)
+    assert str(info.value) == (f"{path}: not a readable .npz file "
+                               "(it holds pickled Python objects, which are never loaded)")
 
 
 @pytest.mark.parametrize("fraction", [0.1, 0.5, 0.99])
@@ -340,6 +427,9 @@ def test_plain_npy_file_is_refused_cleanly(tmp_path):
         DemoSet.load(path)
     with pytest.raises(InvalidInputError, match="array.npy"):
         GMMDMP.load(path)
+    with pytest.raises(InvalidInputError) as info:
+        DemoSet.load(path)
+    assert str(info.value) == f"{path}: not a baxter-lfd/demoset file (a plain .npy array, not an .npz archive)"
 
 
 # --------------------------------------------------------------------------- failed saves
@@ -359,10 +449,19 @@ def test_save_onto_an_existing_directory(tmp_path, small_demos):
     os.replace (_npz.save_npz_atomic) escape instead of InvalidInputError.
     """
     (tmp_path / "target").mkdir()
-    with pytest.raises(InvalidInputError):
+    with pytest.raises(InvalidInputError, match="target: it is a directory"):
         small_demos.save(tmp_path / "target")
     assert os.listdir(tmp_path) == ["target"]
     assert os.listdir(tmp_path / "target") == []
+
+
+def test_save_to_an_empty_name(small_demos, small_model, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    for obj in (small_demos, small_model):
+        with pytest.raises(InvalidInputError) as info:
+            obj.save("")
+        assert str(info.value) == "empty output file name"
+    assert os.listdir(tmp_path) == []
 
 
 # --------------------------------------------------------------------------- model hyper-parameters

@@ -416,3 +416,99 @@ def test_decimation_and_strokes_and_names():
     assert dof_keys(7, "joint", [f"left_{j}" for j in JOINTS]) == JOINTS
     assert dof_keys(3, "task") == ("x", "y", "z")
     assert dof_keys(2, "joint", ["a", "b"]) == ("a", "b") and dof_keys(2, "joint") == ("dof0", "dof1")
+
+
+# ---------------------------------------------------------------------------------- review fixes
+def no_display(monkeypatch) -> None:
+    monkeypatch.setattr(sys, "platform", "linux")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(rr, "spawn", lambda **kwargs: pytest.fail("spawn called without a display"))
+
+
+def test_spawn_without_a_file_says_no_file_is_written(tmp_path, monkeypatch, capsys):
+    """Bug: --spawn alone advised to "open the .rrd file with `rerun FILE.rrd`", yet no file is written."""
+    no_display(monkeypatch)
+    monkeypatch.chdir(tmp_path)
+    with RunRecording(spawn=True) as rec:
+        assert not rec.enabled
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["baxter-lfd: warning: no viewer can start here (no display); "
+                   "pass --rerun FILE.rrd to keep a recording"]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_spawn_with_a_file_names_it(tmp_path, monkeypatch, capsys):
+    no_display(monkeypatch)
+    path = tmp_path / "run.rrd"
+    with RunRecording(path, spawn=True):
+        pass
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no display" in err[0] and f"`rerun {path}`" in err[0]
+
+
+def test_quiet_silences_the_viewer_warnings(tmp_path, monkeypatch, capsys):
+    no_display(monkeypatch)
+    with RunRecording(spawn=True, quiet=True):
+        pass
+    with RunRecording(tmp_path / "run.rrd", spawn=True, quiet=True):
+        pass
+    monkeypatch.setenv("DISPLAY", ":0")
+    monkeypatch.setattr(rr, "spawn", lambda **kwargs: (_ for _ in ()).throw(RuntimeError("no viewer")))
+    with RunRecording(spawn=True, quiet=True):
+        pass
+    assert capsys.readouterr().err == ""
+    assert (tmp_path / "run.rrd").exists()
+
+
+@pytest.mark.skipif(os.name != "posix", reason="POSIX file modes")
+def test_rrd_gets_the_usual_file_mode_for_any_umask(tmp_path):
+    old = os.umask(0o027)
+    try:
+        with RunRecording(tmp_path / "run.rrd") as rec:
+            rec.log_text("summary", "text")
+    finally:
+        os.umask(old)
+    assert os.stat(tmp_path / "run.rrd").st_mode & 0o777 == 0o640
+
+
+def test_unwritable_destination_is_one_line(tmp_path):
+    from dmp_pipeline import InvalidInputError
+
+    with pytest.raises(InvalidInputError) as info:
+        RunRecording(tmp_path / "missing" / "run.rrd")
+    assert str(info.value) == (f"cannot write {tmp_path / 'missing' / 'run.rrd'}: "
+                               f"directory {tmp_path / 'missing'} does not exist")
+    with pytest.raises(InvalidInputError, match="it is a directory"):
+        RunRecording(tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_log_image_and_environments(tmp_path):
+    png = tmp_path / "fig07_errors.png"
+    png.write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(64))                       # stored as is, not decoded
+    path = tmp_path / "report.rrd"
+    rows = [{"id": "BaxterTrack-v0", "summary": "joint tracking | payload"},
+            {"id": "BaxterDraw-v0", "summary": "drawing a sinusoid\non paper"}]
+    with RunRecording(path) as rec:
+        rec.log_image("fig07_errors", png)
+        rec.log_environments(rows)
+    found = read_chunks(path)
+    image = found["report/fig07_errors"]
+    assert all(chunk.is_static for chunk in image)
+    batch = image[0].to_record_batch()
+    blob = batch.column("EncodedImage:blob").flatten().flatten().to_numpy(zero_copy_only=False)
+    assert bytes(blob.astype(np.uint8)) == png.read_bytes()
+    assert batch.column("EncodedImage:media_type").flatten().to_pylist() == ["image/png"]
+    text = found["text/environments"]
+    assert all(chunk.is_static for chunk in text)
+    table = text[0].to_record_batch().column("TextDocument:text").flatten().to_pylist()[0]
+    assert table.splitlines() == ["| id | summary |", "|---|---|",
+                                  "| BaxterTrack-v0 | joint tracking \\| payload |",
+                                  "| BaxterDraw-v0 | drawing a sinusoid on paper |"]
+
+
+def test_module_docstring_lists_the_new_entities():
+    doc = recording_module.__doc__
+    assert "`report/<path>` | EncodedImage | static" in doc
+    assert "`text/environments` | TextDocument | static" in doc

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
 import shutil
 import sys
 from pathlib import Path
@@ -207,3 +208,69 @@ def test_missing_matplotlib_names_the_extra(small_run_dir, tmp_path, monkeypatch
         make_report(small_run_dir, tmp_path / "out")
     assert str(info.value) == MATPLOTLIB_HINT
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("status, extra, detail", [
+    ("running", {}, "status running"),
+    ("failed", {"error": "KeyboardInterrupt: "}, "status failed: KeyboardInterrupt"),
+    ("failed", {"error": "InvalidInputError: bad goal\nmore"}, "status failed: InvalidInputError: bad goal"),
+    (None, {}, "no status"),
+], ids=["running", "interrupted", "failed", "no_status"])
+def test_an_incomplete_run_is_refused(small_run_dir, tmp_path, status, extra, detail):
+    run_dir = copy_run(small_run_dir, tmp_path)
+
+    def mark(manifest):
+        manifest.pop("status")
+        if status is not None:
+            manifest["status"] = status
+        manifest.update(extra)
+
+    edit_manifest(run_dir, mark)
+    with pytest.raises(InvalidInputError) as info:
+        make_report(run_dir, tmp_path / "out")
+    assert str(info.value) == f"{run_dir}: the run did not complete ({detail}); its artefacts may be partial"
+    assert not (tmp_path / "out").exists() and not (run_dir / artifacts.REPORT).exists()
+    assert load_run(run_dir, allow_incomplete=True).tracking            # still readable on request
+
+
+def test_a_file_is_not_a_run_directory(tmp_path):
+    path = tmp_path / "manifest.json"
+    path.write_text("{}")
+    with pytest.raises(InvalidInputError) as info:
+        make_report(path)
+    assert str(info.value) == f"{path}: not a run directory (a file)"
+
+
+@needs_matplotlib
+def test_a_run_with_nothing_to_draw_is_an_error(tmp_path):
+    """Bug: make_report returned an empty list (and the CLI printed nothing, exit 0)."""
+    run_dir = tmp_path / "empty-run"
+    run_dir.mkdir()
+    artifacts.write_json_atomic(run_dir / artifacts.MANIFEST, {"format": artifacts.RUN_FORMAT, "version": 1,
+                                                               "status": "complete", "artifacts": {}})
+    with pytest.raises(InvalidInputError) as info:
+        make_report(run_dir)
+    assert str(info.value) == (f"{run_dir}: nothing to draw "
+                               "(no demonstrations, trajectories or tracking series)")
+    assert sorted(p.name for p in run_dir.iterdir()) == [artifacts.MANIFEST]
+
+
+@needs_matplotlib
+@pytest.mark.skipif(os.name != "posix", reason="POSIX file modes")
+def test_figures_get_the_usual_file_mode(tmp_path):
+    """Bug: the PNG writer used mkstemp, so every figure came out 0600 whatever the umask."""
+    run_dir = build_draw_run(tmp_path / "draw")
+    old = os.umask(0o027)
+    try:
+        written = make_report(run_dir, tmp_path / "out", dpi=40)
+    finally:
+        os.umask(old)
+    assert written and all(os.stat(p).st_mode & 0o777 == 0o640 for p in written)
+
+
+@needs_matplotlib
+def test_an_output_folder_that_is_a_file(small_run_dir, tmp_path):
+    target = tmp_path / "out"
+    target.write_text("")
+    with pytest.raises(InvalidInputError, match=r"cannot create the report folder .*out: File exists"):
+        make_report(small_run_dir, target, dpi=40)
