@@ -46,12 +46,12 @@ class LfdGroup(click.Group):
             returned = super().main(args, prog_name or "baxter-lfd", complete_var, standalone_mode=False, **extra)
         except click.exceptions.Exit as exc:
             code = exc.exit_code
-        except click.exceptions.Abort:
-            click.echo("error: aborted", err=True)
-            code = 130
-        except KeyboardInterrupt:
+        except (click.exceptions.Abort, KeyboardInterrupt):     # click turns Ctrl-C into Abort
             click.echo("error: interrupted", err=True)
             code = 130
+        except click.exceptions.NoArgsIsHelpError as exc:
+            click.echo(exc.ctx.get_help() if exc.ctx is not None else self.get_help(click.Context(self)))
+            code = 0
         except click.UsageError as exc:
             hint = f" (see '{exc.ctx.command_path} --help')" if exc.ctx is not None else ""
             click.echo(f"error: {_one_line(exc.format_message())}{hint}", err=True)
@@ -93,21 +93,34 @@ def _reporter(quiet: bool):
     return Reporter(quiet=quiet)
 
 
-def _recording(path: Path | None, spawn: bool, name: str):
+def _recording(path: Path | None, spawn: bool, name: str, quiet: bool = False):
     from .recording import RunRecording
 
     if path is not None:
-        _check_output(path, ".rrd")
-    return RunRecording(path, spawn=spawn, recording_name=name)
+        _check_output(path)
+    return RunRecording(path, spawn=spawn, recording_name=name, quiet=quiet)
 
 
-def _check_output(path: Path, suffix: str | None = None) -> None:
+def _check_output(path: Path) -> None:
     """Refuse an output path whose directory does not exist or that is a directory."""
     if path.is_dir():
         raise BadInput(f"{path}: is a directory, expected a file name")
     parent = path.parent if str(path.parent) else Path(".")
     if not parent.is_dir():
         raise BadInput(f"{path}: directory {parent} does not exist")
+
+
+def _refuse_overwrite(output: Path, *inputs: Path | None) -> None:
+    """Refuse an output that is one of the command's inputs (it would be destroyed)."""
+    for source in inputs:
+        if source is not None and source.exists() and output.exists() and output.resolve() == source.resolve():
+            raise BadInput(f"{output}: is also an input; choose another output file")
+
+
+def _given(name: str) -> bool:
+    """Whether the user gave option ``name`` on the command line (not its default)."""
+    source = click.get_current_context().get_parameter_source(name)
+    return source is not None and source.name == "COMMANDLINE"
 
 
 def _emit(as_json: bool, result: dict[str, Any], text: str) -> None:
@@ -121,8 +134,11 @@ def parse_numbers(name: str, text: str | None, size: int | None = None) -> list[
     """``"1,2,3"`` -> ``[1.0, 2.0, 3.0]`` (``size`` values if given), or :class:`BadInput`."""
     if text is None:
         return None
+    parts = text.replace(" ", "").split(",")
+    if "" in parts:
+        raise BadInput(f"{name} has an empty value: {text!r}")
     try:
-        values = [float(part) for part in text.replace(" ", "").split(",") if part != ""]
+        values = [float(part) for part in parts]
     except ValueError:
         raise BadInput(f"{name} must be comma-separated numbers, got {text!r}") from None
     if not all(math.isfinite(v) for v in values):
@@ -175,11 +191,14 @@ def cli() -> None:
 
 
 @cli.command(context_settings=CONTEXT)
-@click.option("--json", "as_json", is_flag=True, help="Print the list as JSON.")
-def envs(as_json: bool) -> None:
+@common_options
+def envs(quiet: bool, as_json: bool, rerun_path: Path | None, spawn: bool) -> None:
     """List the registered Baxter environments, one line each.
 
-    Reads: nothing. Writes: nothing (stdout only).
+    Their reset options (for track --env-option and a scenario's env_options): payload_mass,
+    initial_qpos, and cup_pos for BaxterPour-v0.
+
+    Reads: nothing. Writes: --rerun (the list as a text view).
 
     \b
     Example: baxter-lfd envs --json
@@ -188,12 +207,14 @@ def envs(as_json: bool) -> None:
 
     rows = [{"id": env_id, "entry_point": entry, "summary": summary}
             for env_id, (entry, summary) in ENVIRONMENTS.items()]
+    with _recording(rerun_path, spawn, "envs", quiet) as recording:
+        recording.log_environments(rows)
     width = max(len(r["id"]) for r in rows)
     _emit(as_json, {"environments": rows}, "\n".join(f"{r['id']:<{width}}  {r['summary']}" for r in rows))
 
 
 @cli.command(context_settings=CONTEXT)
-@click.argument("task", type=click.Choice(["pour", "draw"]))
+@click.argument("task", metavar="TASK", type=click.Choice(["pour", "draw"]))
 @click.option("-n", "--n-demos", default=5, show_default=True, type=click.IntRange(1, 50),
               help="Simulated demonstrations to record.")
 @click.option("--seed", default=0, show_default=True, type=click.IntRange(0),
@@ -205,7 +226,8 @@ def envs(as_json: bool) -> None:
 @click.option("--arm", default="left", show_default=True, type=click.Choice(["left", "right"]),
               help="Arm whose joints are read from the CSV files.")
 @click.option("--from-lasa", "lasa_shape", metavar="SHAPE",
-              help="Use real handwriting: the LASA shape SHAPE (e.g. Sine) placed on the drawing paper.")
+              help="Use real handwriting: the LASA shape SHAPE (e.g. Sine) placed on the drawing paper "
+                   "(draw; -n takes the first n of its demonstrations).")
 @common_options
 def capture(task: str, n_demos: int, seed: int, output: Path, csv_files: tuple[Path, ...], arm: str,
             lasa_shape: str | None, quiet: bool, as_json: bool, rerun_path: Path | None, spawn: bool) -> None:
@@ -215,7 +237,7 @@ def capture(task: str, n_demos: int, seed: int, output: Path, csv_files: tuple[P
     with a person's variability (pouring: joint angles, rad; drawing: tool-point x, y, z, m).
     --from-csv reads real Baxter recordings; --from-lasa uses the LASA handwriting dataset.
 
-    Reads: CSV files with --from-csv. Writes: OUTPUT (demos.npz).
+    Reads: CSV files with --from-csv. Writes: OUTPUT (demos.npz), --rerun.
 
     \b
     Example: baxter-lfd capture pour -n 5 --seed 0 -o demos.npz
@@ -224,20 +246,28 @@ def capture(task: str, n_demos: int, seed: int, output: Path, csv_files: tuple[P
 
     if csv_files and lasa_shape:
         raise BadInput("give --from-csv or --from-lasa, not both")
+    if csv_files and _given("n_demos"):
+        raise BadInput("-n/--n-demos does not apply to --from-csv (one demonstration per file)")
+    if (csv_files or lasa_shape) and _given("seed"):
+        raise BadInput("--seed applies to simulated demonstrations only")
     _check_output(output)
+    _refuse_overwrite(output, *csv_files)
     reporter = _reporter(quiet)
     source = "csv" if csv_files else "lasa" if lasa_shape else "simulated"
     reporter.stage(f"capture: {source} demonstrations for {task}")
-    with _recording(rerun_path, spawn, f"capture-{task}") as recording:
-        demos = stages.capture(task, n_demos, seed, source=source, files=[str(p) for p in csv_files], arm=arm,
-                               shape=lasa_shape or "Sine")
+    count = None if lasa_shape and not _given("n_demos") else n_demos
+    with _recording(rerun_path, spawn, f"capture-{task}", quiet) as recording, \
+            reporter.progress("  demonstrations") as update:
+        demos = stages.capture(task, count, seed, source=source, files=[str(p) for p in csv_files], arm=arm,
+                               shape=lasa_shape or "Sine", progress=update)
         demos.save(output)
         space = "task" if stages.is_task_space(demos.names) else "joint"
         recording.log_demos(demos, space=space)
     result = {"output": str(output), "task": task, "source": source, "space": space, "n_demos": demos.n_demos,
               "n_dof": demos.n_dof, "names": list(demos.names), "durations": demos.durations}
-    _emit(as_json, result, f"wrote {output}: {demos.n_demos} demonstrations x {demos.n_dof} DOF ({space} space, "
-                           f"{'m' if space == 'task' else 'rad'}), durations "
+    plural = "s" if demos.n_demos != 1 else ""
+    _emit(as_json, result, f"wrote {output}: {demos.n_demos} demonstration{plural} x {demos.n_dof} DOF "
+                           f"({space} space, {'m' if space == 'task' else 'rad'}), durations "
                            f"{', '.join(f'{d:.2f}' for d in demos.durations)} s")
 
 
@@ -263,7 +293,7 @@ def fit(demos_path: Path, output: Path, method: str, max_components: int, n_comp
     between each demonstration and the model's rollout from that demonstration's start to
     its goal over its duration, averaged over the demonstrations.
 
-    Reads: DEMOS (from capture). Writes: OUTPUT (model.npz).
+    Reads: DEMOS (from capture). Writes: OUTPUT (model.npz), --rerun.
 
     \b
     Example: baxter-lfd fit demos.npz -o model.npz --max-components 10
@@ -272,9 +302,10 @@ def fit(demos_path: Path, output: Path, method: str, max_components: int, n_comp
 
     demos = _load("demos", demos_path)
     _check_output(output)
+    _refuse_overwrite(output, demos_path)
     reporter = _reporter(quiet)
     reporter.stage(f"fit: {method} on {demos.n_demos} demonstrations x {demos.n_dof} DOF")
-    with _recording(rerun_path, spawn, "fit") as recording:
+    with _recording(rerun_path, spawn, "fit", quiet) as recording:
         model, summary = stages.fit(demos, method, max_components=max_components, n_components=n_components,
                                     n_init=n_init, seed=seed)
         model.save(output)
@@ -282,7 +313,8 @@ def fit(demos_path: Path, output: Path, method: str, max_components: int, n_comp
         recording.log_model(model, demos)
     summary["output"] = str(output)
     scale, unit = 1e3, "mm" if summary["units"] == "m" else "mrad"
-    lines = [f"wrote {output}: {method} model of {demos.n_dof} DOF from {demos.n_demos} demonstrations",
+    lines = [f"wrote {output}: {method} model of {demos.n_dof} DOF from {demos.n_demos} demonstration"
+             f"{'s' if demos.n_demos != 1 else ''}",
              f"{'DOF':<10}{'K':>4}{'fit error (' + unit + ')':>20}"]
     for i, name in enumerate(summary["names"]):
         k = summary["n_components"][i] if summary["n_components"] else "-"
@@ -294,7 +326,8 @@ def fit(demos_path: Path, output: Path, method: str, max_components: int, n_comp
 @click.argument("model_path", metavar="MODEL", type=click.Path(path_type=Path))
 @click.option("-o", "--output", default="traj.npz", show_default=True,
               type=click.Path(dir_okay=False, path_type=Path), help="Joint reference file to write.")
-@click.option("--start", metavar="Q1,...", help="New start in the model's space (7 joint angles, rad).")
+@click.option("--start", metavar="Q1,...,Q7", help="New start in the model's space (7 joint angles, rad; "
+              "x,y,z in m for a task-space model).")
 @click.option("--goal", metavar="Q1,...,Q7", help="New goal in the model's space (7 joint angles, rad; "
               "x,y,z in m for a task-space model).")
 @click.option("--goal-xyz", metavar="X,Y,Z", help="Move the tool point to x, y, z (m, base frame), keeping "
@@ -313,7 +346,7 @@ def retarget(model_path: Path, output: Path, start: str | None, goal: str | None
     With no option it reproduces the demonstrations (their mean start, goal and duration).
     A task-space model's motion is turned into joint angles by IK (gripper down).
 
-    Reads: MODEL (from fit). Writes: OUTPUT (traj.npz), a joint reference for track.
+    Reads: MODEL (from fit). Writes: OUTPUT (traj.npz), a joint reference for track; --rerun.
 
     \b
     Examples:
@@ -324,6 +357,7 @@ def retarget(model_path: Path, output: Path, start: str | None, goal: str | None
 
     model = _load("model", model_path)
     _check_output(output)
+    _refuse_overwrite(output, model_path)
     n = model.n_dof_
     kwargs = {"start": parse_numbers("--start", start, n), "goal": parse_numbers("--goal", goal, n),
               "goal_xyz": parse_numbers("--goal-xyz", goal_xyz, 3),
@@ -331,7 +365,7 @@ def retarget(model_path: Path, output: Path, start: str | None, goal: str | None
               "duration": duration}
     reporter = _reporter(quiet)
     reporter.stage("retarget: rollout" + (" and IK" if stages.is_task_space(model.names_) else ""))
-    with _recording(rerun_path, spawn, "retarget") as recording:
+    with _recording(rerun_path, spawn, "retarget", quiet) as recording:
         reference = stages.retarget(model, **kwargs)
         reference.joint.save(output)
         space = "task" if stages.is_task_space(model.names_) else "joint"
@@ -346,7 +380,8 @@ def retarget(model_path: Path, output: Path, start: str | None, goal: str | None
 
 @cli.command(context_settings=CONTEXT)
 @click.argument("traj_path", metavar="[TRAJ]", required=False, type=click.Path(path_type=Path))
-@click.option("--env", "env_id", default="BaxterPour-v0", show_default=True, help="Environment (see envs).")
+@click.option("--env", "env_id", required=True, metavar="ENV_ID",
+              help="Baxter environment: BaxterTrack-v0, BaxterPour-v0 or BaxterDraw-v0 (see envs).")
 @click.option("--controller", default="rbfnn", show_default=True,
               type=click.Choice(["rbfnn", "no-nn", "computed-torque"]),
               help="Adaptive RBF network controller, the same without learning, or computed torque.")
@@ -354,12 +389,13 @@ def retarget(model_path: Path, output: Path, start: str | None, goal: str | None
 @click.option("--env-option", "env_options", multiple=True, metavar="KEY=VALUE",
               help="reset() option, repeatable, e.g. cup_pos=0.779,0.019,-0.22.")
 @click.option("--duration", type=click.FloatRange(0, 600, min_open=True), metavar="SECONDS",
-              help="Episode length (s); default: until the environment ends it (20 s without TRAJ).")
+              help="Episode length (s); default and at most: until the environment ends the episode "
+                   "(TRAJ plus the task's settle time; 20 s without TRAJ).")
 @click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Environment reset seed.")
 @click.option("-o", "--output", default="metrics.json", show_default=True,
               type=click.Path(dir_okay=False, path_type=Path), help="Metrics file to write (JSON).")
 @click.option("--series", type=click.Path(dir_okay=False, path_type=Path),
-              help="Also write the time series (.npz) for report figures.")
+              help="Also write the time series (.npz; read them with cli.artifacts.load_tracking).")
 @common_options
 def track(traj_path: Path | None, env_id: str, controller: str, payload: float | None,
           env_options: tuple[str, ...], duration: float | None, seed: int, output: Path, series: Path | None,
@@ -370,30 +406,43 @@ def track(traj_path: Path | None, env_id: str, controller: str, payload: float |
     Metrics: tracking error per joint (max after the first 4 s, RMS), envelope violations,
     clipped torque share, peak torque, and the task's own numbers (poured share, ink error).
 
-    Reads: TRAJ (from retarget). Writes: OUTPUT (metrics.json), --series.
+    Reads: TRAJ (from retarget). Writes: OUTPUT (metrics.json), --series, --rerun.
 
     \b
     Examples:
         baxter-lfd track traj.npz --env BaxterPour-v0 -o metrics.json
         baxter-lfd track --env BaxterTrack-v0 --payload 0.94 --controller no-nn -o circle.json
     """
-    import gymnasium as gym
-
     import envs as baxter_envs
 
     from . import stages
 
-    if env_id not in gym.registry:
-        raise BadInput(f"unknown environment {env_id!r} (registered: {', '.join(baxter_envs.ENVIRONMENTS)})")
+    if env_id not in baxter_envs.ENVIRONMENTS:
+        raise BadInput(f"unknown environment {env_id!r} (Baxter environments: "
+                       f"{', '.join(baxter_envs.ENVIRONMENTS)})")
     trajectory = _load("trajectory", traj_path) if traj_path is not None else None
-    options = dict(parse_env_option(text) for text in env_options)
+    options: dict[str, Any] = {}
+    for text in env_options:
+        key, value = parse_env_option(text)
+        if key in options:
+            raise BadInput(f"--env-option {key} is given twice")
+        if key == "reference":
+            raise BadInput("--env-option reference: give the reference as TRAJ")
+        if key == "payload_mass" and payload is not None:
+            raise BadInput("give --payload or --env-option payload_mass, not both")
+        options[key] = value
     _check_output(output)
+    _refuse_overwrite(output, traj_path)
     if series is not None:
         _check_output(series)
+        _refuse_overwrite(series, traj_path)
+    if trajectory is not None and duration is not None and duration > trajectory.duration + stages.SETTLE_BOUND:
+        raise BadInput(f"--duration {duration:g} s is longer than the episode (TRAJ lasts "
+                       f"{trajectory.duration:.2f} s plus the task's settle time)")
     reporter = _reporter(quiet)
     reporter.stage(f"track: {controller} on {env_id}")
-    with _recording(rerun_path, spawn, f"track-{env_id}") as recording:
-        with reporter.progress("  tracking", 1) as update:
+    with _recording(rerun_path, spawn, f"track-{env_id}", quiet) as recording:
+        with reporter.progress("  tracking") as update:
             metrics = stages.track(trajectory, env_id, controller=controller, payload=payload, env_options=options,
                                    duration=duration, seed=seed, progress=update)
         recording.log_tracking(controller, metrics)
@@ -404,7 +453,8 @@ def track(traj_path: Path | None, env_id: str, controller: str, payload: float |
     artifacts.write_json_atomic(output, summary)
     from .run import format_summary
 
-    _emit(as_json, summary, f"wrote {output}\n" + format_summary({"cases": {controller: summary}, "checks": []}))
+    _emit(as_json, {**summary, "output": str(output), "series": str(series) if series else None},
+          f"wrote {output}\n" + format_summary({"cases": {controller: summary}, "checks": []}))
 
 
 @cli.command(context_settings=CONTEXT)
@@ -445,7 +495,9 @@ def run(scenario: str | None, runs_dir: Path, overrides: tuple[str, ...], quiet:
         _check_output(rerun_path)
     reporter = Reporter(quiet=quiet)
     reporter.stage(f"run: scenario {config['name']} ({path})")
-    outcome = run_scenario(config, runs_dir, scenario_file=str(path), reporter=reporter, spawn=spawn)
+    outcome = run_scenario(config, runs_dir, scenario_file=str(path), reporter=reporter, spawn=spawn,
+                           quiet=quiet)
+    reporter.stage(f"done: {outcome['run_dir']}")
     run_dir = outcome["run_dir"]
     if rerun_path is not None:
         import shutil
@@ -453,9 +505,13 @@ def run(scenario: str | None, runs_dir: Path, overrides: tuple[str, ...], quiet:
         tmp = rerun_path.with_name(f".{rerun_path.name}.tmp")
         shutil.copyfile(run_dir / artifacts.RECORDING, tmp)
         tmp.replace(rerun_path)
-    result = {"run_dir": str(run_dir), "passed": outcome["passed"], "metrics": outcome["metrics"]}
-    _emit(as_json, result, f"run directory: {run_dir}\n{format_summary(outcome['metrics'])}\n"
-                           f"{'all checks passed' if outcome['passed'] else 'SOME CHECKS FAILED'}")
+    manifest = json.loads((run_dir / artifacts.MANIFEST).read_text(encoding="utf-8"))
+    result = {"run_dir": str(run_dir), "passed": outcome["passed"], "artifacts": manifest["artifacts"],
+              "metrics": outcome["metrics"]}
+    checks = outcome["metrics"]["checks"]
+    verdict = ("no checks in this scenario" if not checks else "all checks passed" if outcome["passed"]
+               else "SOME CHECKS FAILED")
+    _emit(as_json, result, f"run directory: {run_dir}\n{format_summary(outcome['metrics'])}\n{verdict}")
     if not outcome["passed"]:
         raise click.exceptions.Exit(1)
 
@@ -464,16 +520,20 @@ def run(scenario: str | None, runs_dir: Path, overrides: tuple[str, ...], quiet:
 @click.argument("run_dir", type=click.Path(path_type=Path))
 @click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Directory for the figures (default RUN_DIR/report).")
-@click.option("--json", "as_json", is_flag=True, help="Print the list of figures as JSON.")
-@click.option("--quiet", "-q", is_flag=True, help="No stage lines on stderr.")
-def report(run_dir: Path, out_dir: Path | None, as_json: bool, quiet: bool) -> None:
+@common_options
+def report(run_dir: Path, out_dir: Path | None, quiet: bool, as_json: bool, rerun_path: Path | None,
+           spawn: bool) -> None:
     """Draw PNG figures of a run directory that mirror the paper's.
 
     Figs. 6-8 (tracking: reference vs actual, errors in the envelope, NN torque and W_G
     norms), 10-11 (reproduction and generalisation) and 15 (drawing), as far as the run
-    has the data. Needs matplotlib (pip install 'baxter-lfd[plots]').
+    has the data. Needs matplotlib:
 
-    Reads: RUN_DIR (from run). Writes: PNG files into RUN_DIR/report or --output.
+    \b
+        pip install 'baxter-lfd[plots]'
+
+    Reads: RUN_DIR (from run; a complete run). Writes: PNG files into RUN_DIR/report or
+    --output; --rerun (the figures as images).
 
     \b
     Example: baxter-lfd report runs/pour-20261213-101500
@@ -484,12 +544,24 @@ def report(run_dir: Path, out_dir: Path | None, as_json: bool, quiet: bool) -> N
     Reporter(quiet=quiet).stage(f"report: {run_dir}")
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
-    paths = make_report(run_dir, out_dir)
+    with _recording(rerun_path, spawn, f"report-{run_dir.name}", quiet) as recording:
+        paths = make_report(run_dir, out_dir)
+        for path in paths:
+            recording.log_image(path.stem, path)
     _emit(as_json, {"figures": [str(p) for p in paths]}, "\n".join(f"wrote {p}" for p in paths))
+
+
+def _terminate(signum: int, frame: object) -> None:
+    """SIGTERM (a kill, a job scheduler's time limit) unwinds like Ctrl-C, so every output
+    file is completed or removed and a run's manifest says it failed."""
+    raise KeyboardInterrupt
 
 
 def main(argv: Sequence[str] | None = None) -> None:
     """Console-script entry point (``baxter-lfd``)."""
+    import signal
+
+    signal.signal(signal.SIGTERM, _terminate)
     cli.main(args=list(argv) if argv is not None else None, prog_name="baxter-lfd")
 
 

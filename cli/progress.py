@@ -42,22 +42,32 @@ class Reporter:
             click.echo(text, err=True)
 
     @contextmanager
-    def progress(self, label: str, total: int) -> Iterator[Callable[[int, int], None]]:
-        """A callback ``update(done, total)`` driving a bar of ``total`` units while the block runs."""
+    def progress(self, label: str) -> Iterator[Callable[[int, int], None]]:
+        """A callback ``update(done, total)`` driving a bar while the block runs.
+
+        The bar is created at the first call, with that call's ``total`` (e.g. control
+        steps), so the caller need not know the total in advance.
+        """
         if not self.bars:
             yield lambda done, total: None
             return
-        with click.progressbar(length=max(int(total), 1), label=label, file=sys.stderr,
-                               show_eta=True, show_percent=True) as bar:
-            state = {"done": 0}
+        state: dict = {"bar": None, "done": 0}
 
-            def update(done: int, total: int) -> None:
-                step = int(done) - state["done"]
-                if step > 0:
-                    bar.update(step)
-                    state["done"] = int(done)
+        def update(done: int, total: int) -> None:
+            if state["bar"] is None:
+                state["bar"] = click.progressbar(length=max(int(total), 1), label=label, file=sys.stderr,
+                                                 show_eta=True, show_percent=True)
+                state["bar"].__enter__()
+            step = int(done) - state["done"]
+            if step > 0:
+                state["bar"].update(step)
+                state["done"] = int(done)
 
+        try:
             yield update
+        finally:
+            if state["bar"] is not None:
+                state["bar"].__exit__(None, None, None)
 
 
 class Silent(Reporter):

@@ -26,6 +26,9 @@ from .progress import Reporter, Silent
 
 #: Distributions whose versions the manifest records.
 PACKAGES = ("baxter-lfd", "numpy", "scipy", "mujoco", "gymnasium", "numba", "click", "rerun-sdk")
+#: Ink length, as a share of the target sinusoid's length, needed for ``ink_error_below_demos``
+#: to count (the check compares distances to the curve; a short stroke near it is no drawing).
+MIN_INK_LENGTH = 0.9
 #: Scene samples of a closed-loop run are recorded every this many s (the rerun 3-D view).
 SCENE_EVERY = 0.05
 
@@ -70,6 +73,13 @@ def new_run_dir(runs_dir: str | os.PathLike, name: str, now: dt.datetime | None 
             suffix += 1
 
 
+def target_length() -> float:
+    """Length (m) of the drawing task's target sinusoid on the paper."""
+    from envs.tasks.draw import target_curve
+
+    return float(np.linalg.norm(np.diff(target_curve(), axis=0), axis=1).sum())
+
+
 def evaluate_checks(case: Mapping[str, Any], metrics: Mapping[str, Any],
                     demo_stats: Mapping[str, float] | None) -> list[dict[str, Any]]:
     """The case's ``expect`` checks against its metrics: ``[{case, check, value, threshold, passed}]``."""
@@ -88,12 +98,52 @@ def evaluate_checks(case: Mapping[str, Any], metrics: Mapping[str, Any],
                              else ("drawn_jerk", "demo_jerk"))
             value = float(task.get(key, float("nan")))
             threshold = float(demo_stats[demo_key]) if demo_stats else float("nan")
-            passed = bool(value < threshold) == wanted
+            achieved = value < threshold
+            if name == "ink_error_below_demos":       # a short stroke near the curve is not a drawing
+                achieved = achieved and float(task.get("ink_length", 0.0)) >= MIN_INK_LENGTH * target_length()
+            passed = bool(achieved) == wanted
         else:  # pragma: no cover - the scenario schema allows no other checks
             raise KeyError(name)
         out.append({"case": case["name"], "check": name, "value": value, "threshold": threshold,
                     "passed": bool(passed)})
     return out
+
+
+def preflight(scenario: Mapping[str, Any], source: str) -> None:
+    """Check every case's environment options by a reset of its environment, before any
+    expensive stage runs. Raises :class:`cli.scenario.ScenarioError` naming the key."""
+    import gymnasium as gym
+
+    import envs  # noqa: F401  (registers the environments)
+
+    from .scenario import ScenarioError
+
+    made: dict[str, Any] = {}
+    try:
+        for index, case in enumerate(scenario["cases"]):
+            env = made.get(case["env"]) or made.setdefault(case["env"], gym.make(case["env"]))
+            options = dict(case["env_options"])
+            if "payload" in case:
+                options["payload_mass"] = case["payload"]
+            try:
+                env.reset(seed=0, options=options)
+            except ValueError as exc:
+                raise ScenarioError(f"{source}: cases[{index}].env_options: {exc}") from None
+    finally:
+        for env in made.values():
+            env.close()
+
+
+def _in_stage(key: str, call: Any, *args: Any, **kwargs: Any) -> Any:
+    """Run a stage; a bad-input error is re-raised naming the scenario key it came from."""
+    from dmp_pipeline.errors import InvalidInputError
+
+    try:
+        return call(*args, **kwargs)
+    except InvalidInputError as exc:
+        raise stages.StageError(f"{key}: {exc}") from None
+    except ValueError as exc:                    # envs' OptionError, IK input errors
+        raise stages.StageError(f"{key}: {exc}") from None
 
 
 class _Manifest:
@@ -118,6 +168,15 @@ class _Manifest:
             self.data["artifacts"][kind][name] = relpath
         self.write()
 
+    def drop_missing(self, directory: Path) -> None:
+        """Forget artefacts that were never written (a failed run lists only real files)."""
+        listed = self.data["artifacts"]
+        for kind, value in list(listed.items()):
+            if isinstance(value, dict):
+                listed[kind] = {k: v for k, v in value.items() if (directory / v).is_file()}
+            elif not (directory / value).is_file():
+                del listed[kind]
+
     def finish(self, status: str, **extra: Any) -> None:
         self.data["status"] = status
         self.data["finished"] = dt.datetime.now().astimezone().isoformat(timespec="seconds")
@@ -130,7 +189,8 @@ class _Manifest:
 
 def run_scenario(scenario: Mapping[str, Any], runs_dir: str | os.PathLike = "runs", *,
                  scenario_file: str | None = None, reporter: Reporter | None = None,
-                 spawn: bool = False, run_dir: str | os.PathLike | None = None) -> dict[str, Any]:
+                 spawn: bool = False, run_dir: str | os.PathLike | None = None,
+                 quiet: bool = False) -> dict[str, Any]:
     """Run a validated scenario; returns ``{"run_dir", "metrics", "passed"}``.
 
     Writes into a new directory under ``runs_dir`` (or into the existing empty ``run_dir``).
@@ -140,19 +200,21 @@ def run_scenario(scenario: Mapping[str, Any], runs_dir: str | os.PathLike = "run
     from .recording import RunRecording
 
     reporter = reporter or Silent()
+    preflight(scenario, scenario_file or "<scenario>")
     directory = Path(run_dir) if run_dir is not None else new_run_dir(runs_dir, scenario["name"])
     directory.mkdir(parents=True, exist_ok=True)
     manifest = _Manifest(directory, scenario, scenario_file)
     metrics: dict[str, Any] = {"scenario": scenario["name"], "task": scenario["task"], "cases": {}, "checks": []}
     try:
-        with RunRecording(directory / artifacts.RECORDING, spawn=spawn,
-                          recording_name=directory.name) as recording:
+        with RunRecording(directory / artifacts.RECORDING, spawn=spawn, recording_name=directory.name,
+                          quiet=quiet) as recording:
             manifest.add("recording", None, artifacts.RECORDING)
             _run(scenario, directory, manifest, metrics, recording, reporter)
             recording.log_text("summary", format_summary(metrics))
             recording.send_blueprint()
     except BaseException as exc:
-        manifest.finish("failed", error=f"{type(exc).__name__}: {exc}")
+        manifest.drop_missing(directory)
+        manifest.finish("failed", error=f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__)
         raise
     metrics["passed"] = all(check["passed"] for check in metrics["checks"])
     artifacts.write_json_atomic(directory / artifacts.METRICS, metrics)
@@ -168,10 +230,12 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
     demo_stats = None
     if scenario["task"] != "circle":
         capture = scenario["capture"]
-        reporter.stage(f"capture: {capture['n_demos'] if capture['source'] == 'simulated' else ''} "
-                       f"{capture['source']} demonstrations for {scenario['task']}")
-        demos = stages.capture(scenario["task"], capture["n_demos"], seed, source=capture["source"],
-                               files=capture["files"], arm=capture["arm"], shape=capture["shape"])
+        count = f"{capture['n_demos']} " if capture["source"] == "simulated" else ""
+        reporter.stage(f"capture: {count}{capture['source']} demonstrations for {scenario['task']}")
+        with reporter.progress("  demonstrations") as update:
+            demos = _in_stage("capture", stages.capture, scenario["task"], capture["n_demos"], seed,
+                              source=capture["source"], files=capture["files"], arm=capture["arm"],
+                              shape=capture["shape"], progress=update)
         demos.save(directory / artifacts.DEMOS)
         manifest.add("demos", None, artifacts.DEMOS)
         space = "task" if stages.is_task_space(demos.names) else "joint"
@@ -183,23 +247,23 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
 
         fit = scenario["fit"]
         reporter.stage(f"fit: {fit['method']} on {demos.n_demos} demonstrations x {demos.n_dof} DOF")
-        model, summary = stages.fit(demos, fit["method"], max_components=fit["max_components"],
-                                    n_components=fit["n_components"], n_init=fit["n_init"],
-                                    n_basis=fit["n_basis"], seed=seed)
+        model, summary = _in_stage("fit", stages.fit, demos, fit["method"], max_components=fit["max_components"],
+                                   n_components=fit["n_components"], n_init=fit["n_init"],
+                                   n_basis=fit["n_basis"], seed=seed)
         model.save(directory / artifacts.MODEL)
         manifest.add("model", None, artifacts.MODEL)
         recording.log_model(model, demos)
         metrics["fit"] = summary
 
-        targets: list[tuple[str, dict[str, Any]]] = [("reproduction", {})]
-        targets += [(f"retarget-{r['name']}", {k: v for k, v in r.items() if k != "name"})
-                    for r in scenario["retarget"]]
+        targets: list[tuple[str, str, dict[str, Any]]] = [("reproduction", "reproduction", {})]
+        targets += [(f"retarget-{r['name']}", f"retarget[{i}]", {k: v for k, v in r.items() if k != "name"})
+                    for i, r in enumerate(scenario["retarget"])]
         (directory / artifacts.TRAJECTORIES).mkdir(exist_ok=True)
         metrics["trajectories"] = {}
-        for name, kwargs in targets:
+        for name, key, kwargs in targets:
             reporter.stage(f"retarget: {name}" + (f" ({_describe(kwargs)})" if kwargs else " (demonstrated "
                                                                                             "start and goal)"))
-            reference = stages.retarget(model, **kwargs)
+            reference = _in_stage(key, stages.retarget, model, **kwargs)
             references[name] = reference
             _save_reference(directory, manifest, name, reference, space)
             recording.log_trajectory(name, reference.motion, space=space)
@@ -207,15 +271,15 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
                                              "duration": reference.motion.duration}
 
     (directory / artifacts.TRACKING).mkdir(exist_ok=True)
-    for case in scenario["cases"]:
+    for index, case in enumerate(scenario["cases"]):
         reference = references.get(case["trajectory"])
         label = f"track: {case['name']} ({case['controller']} on {case['env']}, {case['trajectory']})"
         reporter.stage(label)
-        with reporter.progress(f"  {case['name']}", 1) as update:
-            result = stages.track(reference.joint if reference else None, case["env"],
-                                  controller=case["controller"], payload=case.get("payload"),
-                                  env_options=case["env_options"], duration=case.get("duration"),
-                                  seed=seed, scene_every=SCENE_EVERY, progress=update)
+        with reporter.progress(f"  {case['name']}") as update:
+            result = _in_stage(f"cases[{index}]", stages.track, reference.joint if reference else None,
+                               case["env"], controller=case["controller"], payload=case.get("payload"),
+                               env_options=case["env_options"], duration=case.get("duration"),
+                               seed=seed, scene_every=SCENE_EVERY, progress=update)
         relpath = f"{artifacts.TRACKING}/{case['name']}.npz"
         artifacts.save_tracking(directory / relpath, result)
         manifest.add("tracking", case["name"], relpath)
@@ -244,20 +308,25 @@ def _save_reference(directory: Path, manifest: _Manifest, name: str, reference: 
 
 
 # ----------------------------------------------------------------------------- summary
+def _percent(share: float) -> str:
+    value = 100 * float(share)
+    return "0%" if value == 0 else f"{value:.3g}%" if value < 10 else f"{value:.0f}%"
+
+
 def _mrad(values: Any) -> str:
     return f"{1e3 * float(np.nanmax(values)):.3g}"
 
 
 def summary_rows(metrics: Mapping[str, Any]) -> list[list[str]]:
     """Rows of the summary table: one per case."""
-    rows = [["case", "controller", "max|e| after 4 s (mrad)", "RMS (mrad)", "violations", "clipped",
+    rows = [["case", "controller", "max|e| after 4 s (mrad)", "RMS (mrad)", "violations (steps)", "clipped",
              "task", "checks"]]
     for name, case in metrics["cases"].items():
         task = case.get("task", {})
         if "poured" in task:
             task_text = f"poured {100 * task['poured']:.0f}%"
         elif task.get("ink_error") is not None:
-            task_text = f"ink {1e3 * task['ink_error']:.2f} mm"
+            task_text = f"ink {1e3 * task['ink_error']:.2f} mm, {_percent(task.get('ink_coverage', 0))} covered"
         else:
             task_text = "-"
         checks = [c for c in metrics["checks"] if c["case"] == name]
@@ -265,7 +334,7 @@ def summary_rows(metrics: Mapping[str, Any]) -> list[list[str]]:
         after = [np.nan if v is None else v for v in case["max_abs_error_after_transient"]]
         rows.append([name, case["controller"], _mrad(after) if np.isfinite(after).any() else "-",
                      _mrad([np.nan if v is None else v for v in case["rms_error"]]),
-                     str(case["envelope_violations"]), f"{100 * case['clipped_torque_fraction']:.2g}%",
+                     str(case["envelope_violations"]), _percent(case["clipped_torque_fraction"]),
                      task_text, check_text])
     return rows
 

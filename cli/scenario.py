@@ -150,7 +150,7 @@ class _Checker:
         return [self.number(f"{key}[{i}]", v) for i, v in enumerate(value)]
 
 
-def _capture(check: _Checker, raw: object, base: Path | None) -> dict[str, Any]:
+def _capture(check: _Checker, raw: object, base: Path | None, task: str) -> dict[str, Any]:
     table = check.table("capture", raw, _CAPTURE)
     out: dict[str, Any] = {"source": check.string("capture.source", table.get("source", "simulated"), SOURCES)}
     out["n_demos"] = check.integer("capture.n_demos", table.get("n_demos", 5), 1, 50)
@@ -162,6 +162,21 @@ def _capture(check: _Checker, raw: object, base: Path | None) -> dict[str, Any]:
     if out["source"] == "csv" and not files:
         check.fail("capture.files", "source 'csv' needs at least one file")
     out["files"] = [str((base / f) if base is not None and not Path(f).is_absolute() else Path(f)) for f in files]
+    if out["source"] == "csv":
+        for i, name in enumerate(out["files"]):
+            if not Path(name).is_file():
+                check.fail(f"capture.files[{i}]", f"no such file {name}")
+    if out["source"] == "lasa":
+        if task != "draw":
+            check.fail("capture.source", "LASA handwriting gives drawing demonstrations: use task = \"draw\"")
+        from dmp_pipeline.demos import lasa_shape_names
+
+        try:
+            shapes = lasa_shape_names()
+        except InvalidInputError as exc:
+            check.fail("capture.source", str(exc))
+        if out["shape"] not in shapes:
+            check.fail("capture.shape", f"unknown LASA shape {out['shape']!r} (known: {', '.join(shapes)})")
     return out
 
 
@@ -198,7 +213,8 @@ def _retarget(check: _Checker, index: int, raw: object, task: str) -> dict[str, 
     return out
 
 
-def _case(check: _Checker, index: int, raw: object, task: str, trajectories: Sequence[str]) -> dict[str, Any]:
+def _case(check: _Checker, index: int, raw: object, task: str, trajectories: Sequence[str],
+          source: str | None) -> dict[str, Any]:
     key = f"cases[{index}]"
     table = check.table(key, raw, _CASE)
     if "name" not in table:
@@ -207,13 +223,21 @@ def _case(check: _Checker, index: int, raw: object, task: str, trajectories: Seq
     default_trajectory = "env-default" if task == "circle" else "reproduction"
     out["trajectory"] = check.string(f"{key}.trajectory", table.get("trajectory", default_trajectory),
                                      ["env-default", *trajectories])
-    out["env"] = check.string(f"{key}.env", table.get("env", TASK_ENVS[task]))
+    from envs import ENVIRONMENTS
+
+    out["env"] = check.string(f"{key}.env", table.get("env", TASK_ENVS[task]), tuple(ENVIRONMENTS))
+    if task == "circle" and out["env"] != TASK_ENVS["circle"]:
+        check.fail(f"{key}.env", f"the circle task runs on {TASK_ENVS['circle']}, got {out['env']!r}")
     out["controller"] = check.string(f"{key}.controller", table.get("controller", "rbfnn"), CONTROLLERS)
     if "payload" in table:
         out["payload"] = check.number(f"{key}.payload", table["payload"], 0.0, 10.0)
     if "duration" in table:
         out["duration"] = check.number(f"{key}.duration", table["duration"], 0.0, 600.0, low_open=True)
     options = check.table(f"{key}.env_options", table.get("env_options", {}), _any_keys(table.get("env_options")))
+    for name in ("reference", "payload_mass"):
+        if name in options:
+            use = "trajectory" if name == "reference" else "payload"
+            check.fail(f"{key}.env_options.{name}", f"set by the case's {use!r} key, not an env option")
     out["env_options"] = options
     expect = check.table(f"{key}.expect", table.get("expect", {}), _EXPECT)
     checks: dict[str, Any] = {}
@@ -222,6 +246,16 @@ def _case(check: _Checker, index: int, raw: object, task: str, trajectories: Seq
     for name in ("within_band", "ink_error_below_demos", "smoother_than_demos"):
         if name in expect:
             checks[name] = check.boolean(f"{key}.expect.{name}", expect[name])
+    needs = {"poured_min": ("BaxterPour-v0", None), "ink_error_below_demos": ("BaxterDraw-v0", "draw"),
+             "smoother_than_demos": ("BaxterDraw-v0", "draw")}
+    for name, (env, needed_task) in needs.items():
+        if name not in checks:
+            continue
+        if out["env"] != env:
+            check.fail(f"{key}.expect.{name}", f"is measured in {env}, not {out['env']}")
+        if needed_task is not None and (task != needed_task or source == "csv"):
+            check.fail(f"{key}.expect.{name}", "compares with task-space drawing demonstrations "
+                                               "(task draw, source simulated or lasa)")
     out["expect"] = checks
     return out
 
@@ -254,7 +288,7 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<scenario>",
                                     "no capture, fit or retarget")
         out["capture"], out["fit"], out["retarget"] = None, None, []
     else:
-        out["capture"] = _capture(check, table.get("capture", {}), base)
+        out["capture"] = _capture(check, table.get("capture", {}), base, task)
         out["fit"] = _fit(check, table.get("fit", {}))
         retargets = table.get("retarget", [])
         if not isinstance(retargets, list):
@@ -268,7 +302,8 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<scenario>",
         check.fail("cases", "needs at least one [[cases]] table")
     trajectories = (["reproduction", *(f"retarget-{r['name']}" for r in out["retarget"])] if task != "circle"
                     else [])
-    out["cases"] = [_case(check, i, c, task, trajectories) for i, c in enumerate(cases)]
+    source = out["capture"]["source"] if out["capture"] else None
+    out["cases"] = [_case(check, i, c, task, trajectories, source) for i, c in enumerate(cases)]
     names = [c["name"] for c in out["cases"]]
     if len(set(names)) != len(names):
         check.fail("cases", f"names must be unique, got {names}")
@@ -331,7 +366,24 @@ def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, 
         raise ScenarioError(f"{path}: cannot read ({exc})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
-    return validate_scenario(apply_overrides(raw, overrides), str(path), path.parent)
+    try:
+        return validate_scenario(apply_overrides(raw, overrides), str(path), path.parent)
+    except ScenarioError as exc:
+        culprit = _override_culprit(str(exc), overrides)
+        if culprit is None:
+            raise
+        raise ScenarioError(f"{exc} (from --set {culprit})") from None
+
+
+def _override_culprit(message: str, overrides: Sequence[str]) -> str | None:
+    """The ``--set`` argument whose key the message names, if any."""
+    for text in overrides:
+        key = text.partition("=")[0].strip()
+        parts = key.split(".")
+        shown = parts[0] + "".join(f"[{p}]" if p.isdigit() or p == "*" else f".{p}" for p in parts[1:])
+        if f": {shown}" in message or (("[*]" in shown) and f": {shown.split('[*]')[0]}[" in message):
+            return text
+    return None
 
 
 def scenario_dir() -> Path:
@@ -346,7 +398,9 @@ def find_scenario(name_or_path: str | None) -> Path:
         return scenario_dir() / "pour.toml"
     path = Path(name_or_path)
     if path.is_file():
-        return path
+        return path.resolve()
+    if path.is_dir():
+        raise ScenarioError(f"{name_or_path}: is a directory, expected a scenario .toml file")
     bundled = scenario_dir() / (path.name if path.suffix == ".toml" else f"{path.name}.toml")
     if path.parent == Path(".") and bundled.is_file():
         return bundled

@@ -48,42 +48,57 @@ def is_task_space(names: Sequence[str]) -> bool:
 
 
 # ----------------------------------------------------------------------------- capture
-def capture(task: str, n_demos: int = 5, seed: int = 0, *, source: str = "simulated",
-            files: Sequence[str] = (), arm: str = "left", shape: str = "Sine") -> DemoSet:
+def capture(task: str, n_demos: int | None = 5, seed: int = 0, *, source: str = "simulated",
+            files: Sequence[str] = (), arm: str = "left", shape: str = "Sine",
+            progress: Callable[[int, int], None] | None = None) -> DemoSet:
     """Demonstrations for ``task`` (``"pour"`` or ``"draw"``).
 
     ``source``: ``"simulated"`` (kinesthetic demonstrations in the simulator, seeded:
     pouring gives joint angles, drawing tool-point positions), ``"csv"`` (Baxter SDK
     ``joint_recorder`` files, one demonstration each, joint angles of ``arm``) or
     ``"lasa"`` (the LASA handwriting ``shape`` placed on the drawing paper, tool-point
-    positions).
+    positions; the first ``n_demos`` of the shape's demonstrations, None: all). ``seed`` and
+    ``progress(done, n)`` apply to simulated demonstrations.
     """
+    if source not in ("simulated", "csv", "lasa"):
+        raise StageError(f"capture source must be simulated, csv or lasa, got {source!r}")
+    if task not in ("pour", "draw"):
+        raise StageError(f"demonstrations exist for the tasks pour and draw, got {task!r}")
+    if n_demos is not None and (isinstance(n_demos, bool) or not isinstance(n_demos, int) or n_demos < 1):
+        raise StageError(f"the number of demonstrations must be an integer >= 1, got {n_demos!r}")
     if source == "csv":
         if not files:
             raise StageError("capture from CSV needs at least one file")
         return DemoSet.from_csv(list(files), arm=arm)
     if source == "lasa":
-        from envs.demos_draw import lasa_draw_demonstrations
-
-        try:
-            return lasa_draw_demonstrations(shape)
-        except KeyError:
-            from dmp_pipeline.demos import lasa_shape_names
-
-            raise StageError(f"unknown LASA shape {shape!r} (known: {', '.join(lasa_shape_names())})") from None
-    if source != "simulated":
-        raise StageError(f"capture source must be simulated, csv or lasa, got {source!r}")
-    if isinstance(n_demos, bool) or not isinstance(n_demos, int) or n_demos < 1:
-        raise StageError(f"the number of demonstrations must be an integer >= 1, got {n_demos!r}")
+        if task != "draw":
+            raise StageError("LASA handwriting gives drawing demonstrations (x, y, z on the paper): "
+                             "use the draw task")
+        return _lasa(shape, n_demos)
+    if n_demos is None:
+        raise StageError("simulated demonstrations need a number of demonstrations")
     if task == "pour":
         from envs.demos_pour import pour_demonstrations
 
-        return pour_demonstrations(n_demos, seed=seed)
-    if task == "draw":
-        from envs.demos_draw import draw_demonstrations
+        return pour_demonstrations(n_demos, seed=seed, progress=progress)
+    from envs.demos_draw import draw_demonstrations
 
-        return draw_demonstrations(n_demos, seed=seed)[1]
-    raise StageError(f"simulated demonstrations exist for the tasks pour and draw, got {task!r}")
+    return draw_demonstrations(n_demos, seed=seed, progress=progress)[1]
+
+
+def _lasa(shape: str, n_demos: int | None) -> DemoSet:
+    from dmp_pipeline.demos import lasa_shape_names
+    from envs.demos_draw import lasa_draw_demonstrations
+
+    names = lasa_shape_names()
+    if shape not in names:
+        raise StageError(f"unknown LASA shape {shape!r} (known: {', '.join(names)})")
+    if n_demos is None:
+        return lasa_draw_demonstrations(shape)
+    available = lasa_draw_demonstrations(shape).n_demos
+    if n_demos > available:
+        raise StageError(f"the LASA shape {shape!r} has {available} demonstrations, asked for {n_demos}")
+    return lasa_draw_demonstrations(shape, demos=list(range(n_demos)))
 
 
 # ----------------------------------------------------------------------------- fit
@@ -198,6 +213,31 @@ def joint_goal_for_xyz(model: DMPModel, xyz: Sequence[float]) -> np.ndarray:
     return solution.qpos
 
 
+#: Shortest motion a retarget may ask for (s): a DMP rollout is defined for any duration, but
+#: a motion shorter than this cannot be tracked by a 7-joint arm at 1 kHz.
+MIN_DURATION = 0.1
+
+
+#: Excursion beyond a joint limit tolerated in a generated motion (rad): a rollout whose goal
+#: lies on a limit (IK clamps there) overshoots it by about 1e-5 rad.
+LIMIT_TOLERANCE = 1e-3
+
+
+def _check_joint_limits(name: str, q: np.ndarray, t: np.ndarray | None = None) -> None:
+    """Refuse joint angles (7,) or a path (T, 7) beyond Baxter's left-arm joint limits
+    (by more than :data:`LIMIT_TOLERANCE`)."""
+    from envs.robot import ARM_JOINTS
+
+    q = np.atleast_2d(q)
+    for j, joint in enumerate(ARM_JOINTS):
+        low, high = q[:, j].min(), q[:, j].max()
+        if low < joint.lower - LIMIT_TOLERANCE or high > joint.upper + LIMIT_TOLERANCE:
+            worst = int(np.argmax(q[:, j]) if high > joint.upper + LIMIT_TOLERANCE else np.argmin(q[:, j]))
+            when = f" at t = {t[worst]:.2f} s" if t is not None else ""
+            raise StageError(f"{name}: {joint.name} = {q[worst, j]:.4g} rad{when} is outside its joint limits "
+                             f"[{joint.lower:.4g}, {joint.upper:.4g}] rad")
+
+
 def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Sequence[float] | None = None,
              goal_xyz: Sequence[float] | None = None, goal_cup: Sequence[float] | None = None,
              duration: float | None = None, ik_env: str = "BaxterDraw-v0") -> Reference:
@@ -207,11 +247,19 @@ def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Seq
     Goals: ``goal`` in the model's space (7 rad or x, y, z m); ``goal_xyz`` (m) the tool-point
     goal (joint-space models: IK with the demonstrated goal's orientation; task-space models:
     the goal itself); ``goal_cup`` (m, pour): the demonstrated final pose turned about the s0
-    axis to face a cup there (:func:`envs.tasks.pour.retarget_goal`). A task-space motion is
-    turned into joints by IK in ``ik_env``'s model (gripper down).
+    axis to face a cup there (:func:`envs.tasks.pour.retarget_goal`; the cup must stand on the
+    table). A task-space motion is turned into joints by IK in ``ik_env``'s model (gripper
+    down). Joint goals, starts and the whole joint motion must lie within Baxter's joint
+    limits; the duration must be at least :data:`MIN_DURATION`.
     """
     n = model.n_dof_
     task = is_task_space(model.names_)
+    if any(str(name).startswith("right_") for name in model.names_):
+        raise StageError("the model is of Baxter's right arm; the simulated Baxter has the left arm only "
+                         "(capture with --arm left)")
+    if not task and n != 7:
+        raise StageError(f"a joint reference needs a 7-joint or a task-space (x, y, z) model, got {n} DOF "
+                         f"({', '.join(model.names_)})")
     given = [name for name, value in (("goal", goal), ("goal-xyz", goal_xyz), ("goal-cup", goal_cup))
              if value is not None]
     if len(given) > 1:
@@ -220,14 +268,23 @@ def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Seq
     if goal_xyz is not None:
         new_goal = _vector("goal-xyz", goal_xyz, 3) if task else joint_goal_for_xyz(model, goal_xyz)
     if goal_cup is not None:
-        if task or n != 7:
+        if task:
             raise StageError("goal-cup needs a joint-space pouring model (7 joints)")
-        from envs.tasks.pour import retarget_goal
+        from envs.base import OptionError
+        from envs.tasks.pour import retarget_goal, validate_cup_pos
 
-        new_goal = retarget_goal(model.goal_, _vector("goal-cup", goal_cup, 3))
+        try:
+            cup = validate_cup_pos(_vector("goal-cup", goal_cup, 3))
+        except OptionError as exc:
+            raise StageError(str(exc).replace("option 'cup_pos'", "goal-cup")) from None
+        new_goal = retarget_goal(model.goal_, cup)
     new_start = _vector("start", start, n)
-    if duration is not None and not (math.isfinite(duration) and duration > 0):
-        raise StageError(f"duration must be a number of s > 0, got {duration!r}")
+    if not task:
+        for name, value in (("start", new_start), ("goal", new_goal)):
+            if value is not None:
+                _check_joint_limits(name, value)
+    if duration is not None and not (math.isfinite(duration) and duration >= MIN_DURATION):
+        raise StageError(f"duration must be a number of s >= {MIN_DURATION}, got {duration!r}")
     motion = model.rollout(start=new_start, goal=new_goal, duration=duration, dt=TRAJECTORY_DT)
     if task:
         from envs.robot import UnreachableTargetError
@@ -236,11 +293,12 @@ def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Seq
         try:
             joint = task_to_joint_reference(_robot_model(ik_env), motion)
         except UnreachableTargetError as exc:
-            raise StageError(f"the retargeted tool path is out of reach: {exc}") from None
-    elif n == 7:
-        joint = motion
+            index = min(max(exc.index, 0), len(motion.t) - 1)
+            raise StageError(f"the tool path is out of reach at t = {motion.t[index]:.2f} s, (x, y, z) = "
+                             f"({', '.join(f'{v:.3f}' for v in exc.position)}) m") from None
     else:
-        raise StageError(f"a joint reference needs 7 joints or a task-space (x, y, z) model, got {n} DOF")
+        joint = motion
+    _check_joint_limits("the motion", joint.q, joint.t)
     return Reference(motion, joint, motion.q[-1].copy(), motion.q[0].copy())
 
 
@@ -258,13 +316,11 @@ def track(trajectory: Trajectory | None, env_id: str, *, controller: str = "rbfn
     own end-of-episode numbers: poured share, ink error) plus, for drawing runs,
     ``drawn_jerk`` (mean squared jerk of the tool's x-y path, m^2/s^6).
     """
-    import gymnasium as gym
-
-    import envs  # noqa: F401  (registers the environments)
+    import envs
     from dmp_pipeline.control import evaluate_tracking
 
-    if env_id not in gym.registry:
-        raise StageError(f"unknown environment {env_id!r} (registered: {', '.join(envs.ENVIRONMENTS)})")
+    if env_id not in envs.ENVIRONMENTS:
+        raise StageError(f"unknown environment {env_id!r} (Baxter environments: {', '.join(envs.ENVIRONMENTS)})")
     options = dict(env_options or {})
     if payload is not None:
         if not (math.isfinite(payload) and payload >= 0):
@@ -272,7 +328,9 @@ def track(trajectory: Trajectory | None, env_id: str, *, controller: str = "rbfn
         options["payload_mass"] = float(payload)
     if trajectory is not None:
         if trajectory.n_dof != 7:
-            raise StageError(f"a joint reference needs 7 joints, got {trajectory.n_dof}")
+            hint = (" (a task-space path? track its joint reference, <name>.joint.npz)" if trajectory.n_dof == 3
+                    else "")
+            raise StageError(f"a joint reference needs 7 joints, got {trajectory.n_dof}{hint}")
         options["reference"] = trajectory
         limit = trajectory.duration + SETTLE_BOUND
         duration = limit if duration is None else min(float(duration), limit)

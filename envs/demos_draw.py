@@ -43,6 +43,7 @@ Every position is in m, base frame; times in s.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -254,7 +255,8 @@ def plan_drawing(rng: np.random.Generator, config: DemonstratorConfig | None = N
 
 def record_drawings(n: int = 5, seed: int | np.random.Generator = 0, *,
                     config: DemonstratorConfig | None = None,
-                    env: BaxterDrawEnv | None = None) -> list[DrawingDemo]:
+                    env: BaxterDrawEnv | None = None,
+                    progress: Callable[[int, int], None] | None = None) -> list[DrawingDemo]:
     """Simulate ``n`` kinesthetic drawing demonstrations (seeded) and their ink.
 
     Each starts with the arm at rest at the plan's start (IK with the gripper pointing down,
@@ -262,6 +264,7 @@ def record_drawings(n: int = 5, seed: int | np.random.Generator = 0, *,
     (:func:`envs.kinesthetic.guide`, cartesian mode, zero motor torque); the task's ink
     recorder runs at every physics step. ``env`` (a :class:`BaxterDrawEnv`, built if omitted)
     lends its physics; its episode state is overwritten (call ``reset`` before using it).
+    ``progress(done, n)`` is called after each demonstration.
     """
     if int(n) != n or n < 1:
         raise ValueError(f"n must be an integer >= 1, got {n!r}")
@@ -283,13 +286,16 @@ def record_drawings(n: int = 5, seed: int | np.random.Generator = 0, *,
                           rng=rng, on_step=task.after_step)
         tool_encoders, _ = fk.forward_kinematics(recording.q)
         demos.append(DrawingDemo(recording, tool_encoders, task.ink, plan))
+        if progress is not None:
+            progress(len(demos), int(n))
     task.initialize_episode(physics, rng, {})
     return demos
 
 
 def draw_demonstrations(n: int = 5, seed: int | np.random.Generator = 0, *,
                         config: DemonstratorConfig | None = None, env: BaxterDrawEnv | None = None,
-                        tool_source: str = "kinematics") -> tuple[DemoSet, DemoSet]:
+                        tool_source: str = "kinematics",
+                        progress: Callable[[int, int], None] | None = None) -> tuple[DemoSet, DemoSet]:
     """``n`` simulated drawing demonstrations as ``(joint_demos, task_demos)``.
 
     Both at 100 Hz with the same times (s, from 0). ``joint_demos``: 7 DOF, rad, names
@@ -312,7 +318,7 @@ def draw_demonstrations(n: int = 5, seed: int | np.random.Generator = 0, *,
     """
     if tool_source not in ("kinematics", "encoders"):
         raise ValueError(f"tool_source must be 'kinematics' or 'encoders', got {tool_source!r}")
-    demos = record_drawings(n, seed, config=config, env=env)
+    demos = record_drawings(n, seed, config=config, env=env, progress=progress)
     times = [d.recording.t for d in demos]
     joints = DemoSet.from_arrays([d.recording.q for d in demos], times=times, names=JOINT_NAMES)
     tools = [d.recording.tool if tool_source == "kinematics" else d.tool_encoders for d in demos]

@@ -30,6 +30,7 @@ Units: rad, s; positions in m, base frame.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -230,7 +231,8 @@ def _hold(target: np.ndarray):
 
 def record_pours(n: int = 5, seed: int = 0, *, config: PourDemonstratorConfig | None = None,
                  env: BaxterPourEnv | None = None, cup_pos: tuple[float, float, float] = DEMONSTRATED_CUP,
-                 measure_time: float | None = None) -> list[PourDemo]:
+                 measure_time: float | None = None,
+                 progress: Callable[[int, int], None] | None = None) -> list[PourDemo]:
     """Simulate ``n`` demonstrations (see the module docstring) and return them in full.
 
     Parameters
@@ -249,6 +251,8 @@ def record_pours(n: int = 5, seed: int = 0, *, config: PourDemonstratorConfig | 
     measure_time : float, optional
         Time (s) after the recording, holding the goal, before the shares are measured;
         the env's ``settle_time`` if omitted.
+    progress : callable, optional
+        Called as ``progress(done, n)`` after each demonstration (progress bars).
     """
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"n must be an integer >= 1, got {n!r}")
@@ -269,6 +273,8 @@ def record_pours(n: int = 5, seed: int = 0, *, config: PourDemonstratorConfig | 
             guide(physics, wait, joint_plan=_hold(plan.sample(np.array([plan.total]))[0]), encoder_noise=0.0)
         poured, spilled, remaining = task.shares(physics)
         demos.append(PourDemo(recording, plan, poured, spilled, remaining))
+        if progress is not None:
+            progress(i + 1, int(n))
     return demos
 
 
@@ -276,7 +282,8 @@ def pour_demonstrations(n: int = 5, seed: int = 0, **kw) -> DemoSet:
     """``n`` simulated pouring demonstrations as a :class:`DemoSet` (joint angles, rad, 100 Hz).
 
     DOF names ``left_s0`` ... ``left_w2``; each demonstration starts and ends at rest. Keyword
-    arguments go to :func:`record_pours` (``config``, ``env``, ``cup_pos``, ``measure_time``).
+    arguments go to :func:`record_pours` (``config``, ``env``, ``cup_pos``, ``measure_time``,
+    ``progress``).
     The same ``seed`` gives identical demonstrations.
     """
     demos = record_pours(n, seed, **kw)

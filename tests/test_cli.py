@@ -59,6 +59,12 @@ def test_every_command_has_help_saying_what_it_reads_writes_and_an_example(comma
     assert "Example" in text and "Reads" in text and "Writes" in text, text
 
 
+def test_no_arguments_prints_the_help():
+    result = invoke()
+    assert result.exit_code == 0
+    assert "Usage: baxter-lfd" in result.stdout and "capture" in result.stdout and result.stderr == ""
+
+
 def test_group_help_and_version():
     result = invoke("--help")
     assert result.exit_code == 0
@@ -136,7 +142,8 @@ def test_track_pours_the_retargeted_motion_into_the_other_cup_and_logs_it(pour_f
                     "--rerun", str(rrd), "--series", str(series), "--json")
     assert result.exit_code == 0, result.output
     metrics = json.loads(metrics_path.read_text())
-    assert metrics == json.loads(result.stdout)
+    printed = json.loads(result.stdout)
+    assert printed == {**metrics, "output": str(metrics_path), "series": str(series)}
     assert metrics["task"]["poured"] >= 0.9
     assert metrics["controller"] == "rbfnn" and len(metrics["max_abs_error"]) == 7
     assert metrics["envelope_violations"] == 0 and metrics["clipped_torque_fraction"] == 0.0
@@ -150,6 +157,7 @@ def test_track_without_a_trajectory_tracks_the_circle_with_a_payload(tmp_path):
     out = tmp_path / "circle.json"
     result = invoke("track", "--env", "BaxterTrack-v0", "--payload", "0.5", "--controller", "no-nn",
                     "--duration", "0.5", "-o", str(out), "-q")
+    assert result.stderr == ""
     assert result.exit_code == 0, result.output
     metrics = json.loads(out.read_text())
     assert metrics["payload_mass"] == pytest.approx(0.5) and metrics["controller"] == "no-nn"
@@ -181,11 +189,14 @@ def test_error_cases_exit_2_with_one_line(pour_files, tmp_path):
     root = pour_files["root"]
     garbage = tmp_path / "garbage.npz"
     garbage.write_bytes(b"not a zip archive at all")
+    traj, out = str(root / "traj.npz"), str(tmp_path / "x.json")
     cases = [
         (("fit", str(tmp_path / "missing.npz"), "-o", str(tmp_path / "m.npz")), ("missing.npz", "no such file")),
         (("fit", str(garbage), "-o", str(tmp_path / "m.npz")), ("garbage.npz", "not a readable .npz")),
         (("fit", str(root / "model.npz"), "-o", str(tmp_path / "m.npz")), ("model.npz", "not a")),
-        (("track", str(root / "demos.npz"), "-o", str(tmp_path / "x.json")), ("demos.npz", "not a")),
+        (("track", str(root / "demos.npz"), "--env", "BaxterPour-v0", "-o", out),
+         ("demos.npz", "not a")),
+        (("track", traj, "-o", out), ("Missing option '--env'",)),
         (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--goal", "0.1,0.2"),
          ("--goal must have 7 values, got 2",)),
         (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--goal", "a,b"),
@@ -194,16 +205,44 @@ def test_error_cases_exit_2_with_one_line(pour_files, tmp_path):
          ("out of reach",)),
         (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--goal-xyz", "0.7,0.2,0",
           "--goal-cup", "0.7,0.2,-0.22"), ("give one goal",)),
-        (("track", str(root / "traj.npz"), "--env", "BaxterJuggle-v0", "-o", str(tmp_path / "x.json")),
+        (("track", traj, "--env", "BaxterJuggle-v0", "-o", out),
          ("unknown environment 'BaxterJuggle-v0'",)),
-        (("track", str(root / "traj.npz"), "--controller", "pid", "-o", str(tmp_path / "x.json")),
+        (("track", traj, "--env", "CartPole-v1", "-o", out),
+         ("unknown environment 'CartPole-v1'", "BaxterPour-v0")),
+        (("track", traj, "--env", "BaxterPour-v0", "--controller", "pid", "-o", out),
          ("'pid' is not one of", "--controller")),
-        (("track", str(root / "traj.npz"), "--env-option", "colour=red", "-o", str(tmp_path / "x.json")),
+        (("track", traj, "--env", "BaxterPour-v0", "--env-option", "colour=red", "-o", out),
          ("unknown reset option", "colour")),
-        (("track", str(root / "traj.npz"), "--env-option", "cup_pos", "-o", str(tmp_path / "x.json")),
+        (("track", traj, "--env", "BaxterPour-v0", "--env-option", "cup_pos", "-o", out),
          ("expected KEY=VALUE",)),
-        (("track", str(root / "traj.npz"), "--env-option", "cup_pos=0.7,0.3,0.0", "-o", str(tmp_path / "x.json")),
+        (("track", traj, "--env", "BaxterPour-v0", "--env-option", "cup_pos=0.7,0.3,0.0", "-o", out),
          ("cup_pos",)),
+        (("track", traj, "--env", "BaxterPour-v0", "--env-option", "cup_pos=0.7,0.3,-0.22",
+          "--env-option", "cup_pos=0.7,0.2,-0.22", "-o", out), ("given twice",)),
+        (("track", traj, "--env", "BaxterPour-v0", "--env-option", "reference=1",
+          "-o", out), ("give the reference as TRAJ",)),
+        (("track", traj, "--env", "BaxterPour-v0", "--env-option", "payload_mass=1",
+          "--payload", "1", "-o", out), ("not both",)),
+        (("track", traj, "--env", "BaxterPour-v0", "--duration", "100",
+          "-o", out), ("longer than the episode",)),
+        (("track", traj, "--env", "BaxterPour-v0", "-o", traj),
+         ("is also an input",)),
+        (("fit", str(root / "demos.npz"), "-o", str(root / "demos.npz")), ("is also an input",)),
+        (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--goal", "100," * 6 + "100"),
+         ("goal: left_s0 = 100 rad is outside its joint limits",)),
+        (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--goal", "0.8,,0.9,1,1,1,1"),
+         ("--goal has an empty value",)),
+        (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--goal-cup", "5,5,-0.22"),
+         ("goal-cup", "off the table")),
+        (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--duration", "0.01"),
+         ("duration must be a number of s >= 0.1",)),
+        (("capture", "pour", "--from-lasa", "Sine", "-o", str(tmp_path / "d.npz")), ("use the draw task",)),
+        (("capture", "draw", "--from-lasa", "Sinus", "-o", str(tmp_path / "d.npz")),
+         ("unknown LASA shape 'Sinus'",)),
+        (("capture", "pour", "--from-csv", str(root / "x.csv"), "-n", "3", "-o", str(tmp_path / "d.npz")),
+         ("does not apply to --from-csv",)),
+        (("capture", "draw", "--from-lasa", "Sine", "--seed", "3", "-o", str(tmp_path / "d.npz")),
+         ("--seed applies to simulated",)),
         (("capture", "pour", "-o", str(tmp_path / "nodir" / "d.npz")), ("does not exist",)),
         (("capture", "juggle"), ("'juggle' is not one of",)),
         (("capture", "draw", "--from-csv", str(tmp_path / "none.csv"), "-o", str(tmp_path / "d.npz")),
@@ -239,6 +278,7 @@ def test_run_chains_every_stage_into_a_run_directory(tmp_path):
     assert data["passed"] is True and run_dir.parent == tmp_path
     assert sorted(p.name for p in run_dir.iterdir()) == ["manifest.json", "metrics.json", "run.rrd", "tracking"]
     assert (tmp_path / "copy.rrd").read_bytes() == (run_dir / "run.rrd").read_bytes()
+    assert data["artifacts"]["tracking"] == {c: f"tracking/{c}.npz" for c in ("rbfnn", "no-nn", "computed-torque")}
     report = invoke("report", str(run_dir), "--json")
     assert report.exit_code == 0, report.output
     figures = [Path(p) for p in json.loads(report.stdout)["figures"]]
@@ -252,6 +292,14 @@ def test_a_failed_check_exits_1(tmp_path):
     result = invoke("run", str(path), "--runs-dir", str(tmp_path / "runs"), "-q")
     assert result.exit_code == 1
     assert "SOME CHECKS FAILED" in result.stdout and "FAIL" in result.stdout
+
+
+def test_a_run_without_checks_says_so(tmp_path):
+    path = tmp_path / "free.toml"
+    path.write_text('name = "free"\ntask = "circle"\n[[cases]]\nname = "a"\nduration = 0.3\n')
+    result = invoke("run", str(path), "--runs-dir", str(tmp_path / "runs"), "-q")
+    assert result.exit_code == 0, result.output
+    assert "no checks in this scenario" in result.stdout
 
 
 # ----------------------------------------------------------------------------- real processes
@@ -275,6 +323,28 @@ def test_python_dash_m_cli_runs():
                           env=_env())
     assert done.returncode == 0, done.stderr
     assert "capture" in done.stdout and "retarget" in done.stdout
+
+
+def test_a_killed_run_is_marked_failed_and_report_refuses_it(tmp_path):
+    import signal
+    import time
+
+    process = subprocess.Popen([str(SCRIPT), "run", "circle_payload", "--runs-dir", str(tmp_path), "-q"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env())
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list(tmp_path.glob("*/manifest.json")):
+        time.sleep(0.2)
+    time.sleep(2.0)                                        # into the first tracking case
+    process.send_signal(signal.SIGTERM)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr
+    assert stderr.strip() == "error: interrupted"
+    (run_dir,) = tmp_path.iterdir()
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    assert manifest["status"] == "failed" and manifest["error"] == "KeyboardInterrupt"
+    assert "recording" not in manifest["artifacts"] and not (run_dir / "run.rrd").exists()
+    assert not list(run_dir.rglob(".*.tmp"))
+    assert_bad_input(invoke("report", str(run_dir)), "did not complete")
 
 
 def test_the_default_scenario_runs_in_a_subprocess(tmp_path):

@@ -91,6 +91,17 @@ def test_defaults_are_filled_in():
     (minimal(task="draw", retarget=[{"name": "r", "goal_cup": [0, 0, 0]}]), "goal_cup: is only for the pour"),
     ({"name": "c", "task": "circle", "capture": {}, "cases": [{"name": "a"}]}, "capture: the circle task"),
     (minimal(cases={"name": "a"}), "cases: needs at least one"),
+    (minimal(cases=[{"name": "a", "env": "CartPole-v1"}]), "cases[0].env: must be one of BaxterTrack-v0"),
+    ({"name": "c", "task": "circle", "cases": [{"name": "a", "env": "BaxterPour-v0"}]},
+     "cases[0].env: the circle task runs on BaxterTrack-v0"),
+    (minimal(cases=[{"name": "a", "env": "BaxterDraw-v0", "expect": {"poured_min": 0.9}}]),
+     "cases[0].expect.poured_min: is measured in BaxterPour-v0"),
+    (minimal(cases=[{"name": "a", "env": "BaxterDraw-v0", "expect": {"smoother_than_demos": True}}]),
+     "cases[0].expect.smoother_than_demos: compares with task-space drawing demonstrations"),
+    (minimal(cases=[{"name": "a", "env_options": {"reference": 1}}]),
+     "cases[0].env_options.reference: set by the case's 'trajectory' key"),
+    (minimal(capture={"source": "lasa"}), "capture.source: LASA handwriting gives drawing demonstrations"),
+    (minimal(task="draw", capture={"source": "lasa", "shape": "Sinus"}), "capture.shape: unknown LASA shape"),
 ])
 def test_invalid_scenarios_name_the_key(raw, message):
     with pytest.raises(ScenarioError) as info:
@@ -114,11 +125,55 @@ def test_bad_files(tmp_path):
     assert find_scenario("draw_sine.toml") == scenario_dir() / "draw_sine.toml"
 
 
-def test_csv_files_resolve_against_the_scenario_directory(tmp_path):
+def test_csv_files_resolve_against_the_scenario_directory(tmp_path, write_recorder_csv):
+    write_recorder_csv("a.csv")
     path = tmp_path / "real.toml"
     path.write_text('name = "real"\ntask = "pour"\n[capture]\nsource = "csv"\nfiles = ["a.csv"]\n'
                     '[[cases]]\nname = "a"\n')
     assert load_scenario(path)["capture"]["files"] == [str(tmp_path / "a.csv")]
+    (tmp_path / "a.csv").unlink()
+    with pytest.raises(ScenarioError, match=r"capture.files\[0\]: no such file .*a.csv"):
+        load_scenario(path)
+
+
+def test_an_override_that_breaks_the_scenario_is_named():
+    with pytest.raises(ScenarioError, match=r"capture.n_demo: unknown key .*\(from --set capture.n_demo=3\)"):
+        load_scenario(find_scenario("pour"), ["capture.n_demo=3"])
+    with pytest.raises(ScenarioError, match=r"cases\[0\].duration: must be > 0.*\(from --set cases.\*.dur"):
+        load_scenario(find_scenario("circle_payload"), ["cases.*.duration=0"])
+
+
+@pytest.mark.parametrize("options, message", [
+    ({"cup_poss": [0.8, 0.2, -0.22]}, "cases[0].env_options: unknown reset option(s) 'cup_poss'"),
+    ({"cup_pos": [0.815, 0.195]}, "cases[0].env_options: option 'cup_pos' must have shape (3,)"),
+])
+def test_environment_options_are_checked_before_any_work(tmp_path, options, message):
+    scenario = validate_scenario(minimal(cases=[{"name": "a", "env_options": options}]))
+    with pytest.raises(ScenarioError) as info:
+        run_scenario(scenario, tmp_path, scenario_file="s.toml")
+    assert str(info.value).startswith("s.toml: ") and message in str(info.value)
+    assert not list(tmp_path.iterdir())                              # no run directory
+
+
+def test_a_stage_error_names_the_scenario_key(tmp_path, monkeypatch):
+    from cli import stages
+    from envs.robot import DEFAULT_Q_INIT, JOINT_NAMES
+
+    def small_motions(*args, **kwargs) -> DemoSet:
+        """Two short joint motions near Baxter's default posture (instead of simulated pours)."""
+        s = np.linspace(0.0, 1.0, 200)[:, None]
+        return DemoSet.from_arrays([np.asarray(DEFAULT_Q_INIT) + 0.1 * s * (1 + 0.1 * i) for i in range(2)],
+                                   dt=0.01, names=JOINT_NAMES)
+
+    monkeypatch.setattr(stages, "capture", small_motions)
+    scenario = validate_scenario(minimal(retarget=[{"name": "far", "goal_xyz": [3.0, 3.0, 3.0]}],
+                                         fit={"n_components": 2}))
+    with pytest.raises(stages.StageError, match=r"^retarget\[0\]: goal-xyz \[3.0, 3.0, 3.0\] is out of reach"):
+        run_scenario(scenario, tmp_path)
+    (run_dir,) = tmp_path.iterdir()
+    manifest = json.loads((run_dir / artifacts.MANIFEST).read_text())
+    assert manifest["status"] == "failed" and "retarget[0]" in manifest["error"]
+    assert set(manifest["artifacts"]) >= {"demos", "model"}           # what was written is listed
 
 
 def test_overrides():
