@@ -164,6 +164,9 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
         adaptive = isinstance(ctrl, AdaptiveNeuralController)
         n = obs["qpos"].shape[0]
         n_steps = int(round(duration / dt))
+        reference = getattr(unwrapped, "reference", None)        # a Baxter env's episode length
+        if reference is not None and getattr(reference, "n_steps", None):
+            n_steps = min(n_steps, int(reference.n_steps))
         stride = max(1, int(round(record_every / dt)))
         errors = np.full((n_steps + 1, n), np.nan)
         torques = np.full((n_steps, n), np.nan)
