@@ -121,6 +121,8 @@ from dmp_pipeline.demos import BAXTER_ARM_JOINTS
 from dmp_pipeline.dmp import forcing_targets, phase
 from dmp_pipeline.models import GMMDMP
 
+from .artifacts import TASK_SPACE_NAMES
+
 if TYPE_CHECKING:
     import mujoco
 
@@ -140,7 +142,6 @@ BAND_COLOR = (255, 230, 140)
 COMPONENT_COLOR = (120, 190, 255)
 TOOL_COLOR = (255, 140, 0)
 INK_COLOR = (20, 40, 170)
-TASK_AXES = ("x", "y", "z")
 
 #: Default viewer port of ``rerun`` (``--spawn``).
 VIEWER_PORT = 9876
@@ -211,8 +212,8 @@ def dof_keys(n_dof: int, space: str, names: Sequence[str] | None = None) -> tupl
     ``x y (z)`` in task space (2-3 DOF), else ``names`` or ``dof<j>``."""
     if space == "joint" and n_dof == len(BAXTER_ARM_JOINTS):
         return tuple(BAXTER_ARM_JOINTS)
-    if space == "task" and n_dof <= len(TASK_AXES):
-        return TASK_AXES[:n_dof]
+    if space == "task" and n_dof <= len(TASK_SPACE_NAMES):
+        return TASK_SPACE_NAMES[:n_dof]
     if names is not None and len(names) == n_dof:
         return tuple(str(name) for name in names)
     return tuple(f"dof{j}" for j in range(n_dof))

@@ -58,6 +58,7 @@ from dmp_pipeline._npz import atomic_output
 from dmp_pipeline.errors import InvalidInputError
 
 from . import artifacts
+from .artifacts import TASK_SPACE_NAMES
 
 if TYPE_CHECKING:                                   # matplotlib is optional
     from matplotlib.axes import Axes
@@ -68,8 +69,6 @@ __all__ = ["RunContents", "load_run", "make_report"]
 MATPLOTLIB_HINT = "baxter-lfd report needs matplotlib: pip install 'baxter-lfd[plots]'"
 #: The paper's error band (rad), used when a tracking file stores none.
 DEFAULT_BAND = 0.04
-#: Names of task-space DOFs (m); any other DOF is a joint (rad).
-TASK_SPACE_NAMES = ("x", "y", "z")
 
 # Figure styling: explicit sizes (no global rcParams changes).
 _TITLE_SIZE = 9

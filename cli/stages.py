@@ -29,8 +29,8 @@ from dmp_pipeline import GMMDMP, LWRDMP, DemoSet, Trajectory
 from dmp_pipeline.errors import InvalidInputError
 from dmp_pipeline.models import DMPModel
 
-#: DOF names of a task-space (tool-point) motion.
-TASK_SPACE_NAMES = ("x", "y", "z")
+from .artifacts import TASK_SPACE_NAMES
+
 #: Sample interval of generated trajectories (s): the environments' 1 kHz control step.
 TRAJECTORY_DT = 0.001
 #: Upper bound added to a trajectory's duration for a closed-loop run (s); the environment
