@@ -252,6 +252,16 @@ def test_circle_payload_at_reduced_size(tmp_path):
     assert [c["check"] for c in metrics["checks"]] == ["within_band"]
 
 
+def test_the_same_seed_gives_the_same_run(tmp_path):
+    scenario = load_scenario(find_scenario("draw_sine"), ["capture.n_demos=2", "cases.*.duration=1.0"])
+    first = run_scenario(scenario, tmp_path / "a")["metrics"]
+    second = run_scenario(scenario, tmp_path / "b")["metrics"]
+    for metrics in (first, second):
+        for case in metrics["cases"].values():
+            del case["wall_time"], case["real_time_factor"]
+    assert json.dumps(artifacts.to_jsonable(first)) == json.dumps(artifacts.to_jsonable(second))
+
+
 def test_a_failing_check_is_reported_not_hidden(tmp_path):
     scenario = validate_scenario({"name": "strict", "task": "circle", "cases": [
         {"name": "no-nn", "controller": "no-nn", "payload": 0.94, "duration": 4.5,
