@@ -23,7 +23,7 @@ from pathlib import Path
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from cli.recording import RunRecording  # noqa: E402
-from cli.stages import _robot_model  # noqa: E402
+from cli.stages import robot_model  # noqa: E402
 from dmp_pipeline.control import evaluate_tracking  # noqa: E402
 
 
@@ -38,7 +38,7 @@ def main() -> None:
     series = evaluate_tracking("BaxterTrack-v0", "rbfnn", duration=duration, env_options={"payload_mass": 0.94},
                                scene_every=0.05)
     episode = time.perf_counter() - start
-    model = _robot_model("BaxterTrack-v0")
+    model = robot_model("BaxterTrack-v0")
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.rrd"
         start = time.perf_counter()

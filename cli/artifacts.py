@@ -7,7 +7,9 @@ A run directory (``baxter-lfd run``) holds::
                                  package versions, command line, artefact list, status
         demos.npz                the demonstrations the model was fitted to (DemoSet)
         model.npz                the fitted motion model (GMMDMP or LWRDMP)
-        trajectories/<name>.npz  joint references (Trajectory): "reproduction", "retarget-..."
+        trajectories/<name>.npz  generated motions (Trajectory) in the model's space: "reproduction",
+                                 "retarget-<name>"; a task-space run (x, y, z) also has
+                                 <name>.joint.npz, the joint reference from IK that was tracked
         tracking/<case>.npz      time series of one closed-loop run (format below)
         metrics.json             every stage's numbers and the scenario's checks
         run.rrd                  the rerun recording

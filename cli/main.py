@@ -102,19 +102,28 @@ def _recording(path: Path | None, spawn: bool, name: str, quiet: bool = False):
 
 
 def _check_output(path: Path) -> None:
-    """Refuse an output path whose directory does not exist or that is a directory."""
-    if path.is_dir():
-        raise BadInput(f"{path}: is a directory, expected a file name")
-    parent = path.parent if str(path.parent) else Path(".")
-    if not parent.is_dir():
-        raise BadInput(f"{path}: directory {parent} does not exist")
+    """Refuse an output path that cannot be created (a directory, a missing parent, ...)."""
+    from dmp_pipeline._npz import output_path
+
+    output_path(path)
 
 
-def _refuse_overwrite(output: Path, *inputs: Path | None) -> None:
-    """Refuse an output that is one of the command's inputs (it would be destroyed)."""
-    for source in inputs:
-        if source is not None and source.exists() and output.exists() and output.resolve() == source.resolve():
-            raise BadInput(f"{output}: is also an input; choose another output file")
+def _check_paths(inputs: Sequence[Path | None], outputs: Sequence[Path | None]) -> None:
+    """Every output can be written, no two outputs are the same file and no output is an
+    input (it would be destroyed). Call before any work."""
+    seen: dict[Path, str] = {}
+    for path in inputs:
+        if path is not None:
+            seen[path.resolve()] = "input"
+    for path in outputs:
+        if path is None:
+            continue
+        _check_output(path)
+        resolved = path.resolve()
+        if resolved in seen:
+            raise BadInput(f"{path}: is also {'an input' if seen[resolved] == 'input' else 'another output'}; "
+                           f"choose another file")
+        seen[resolved] = "output"
 
 
 def _given(name: str) -> bool:
@@ -149,8 +158,9 @@ def parse_numbers(name: str, text: str | None, size: int | None = None) -> list[
 
 
 def parse_env_option(text: str) -> tuple[str, Any]:
-    """``KEY=VALUE`` of ``--env-option``: numbers separated by commas become a list, one number a
-    float, true/false a boolean, anything else a TOML value or a string."""
+    """``KEY=VALUE`` of ``--env-option``: numbers separated by commas become a list of floats,
+    anything else is read as a TOML value (``1`` an int, ``1.5`` a float, ``true`` a boolean,
+    ``[1, 2]`` a list) or, failing that, kept as a string."""
     key, sep, value = text.partition("=")
     key, value = key.strip(), value.strip()
     if not sep or not key:
@@ -250,8 +260,9 @@ def capture(task: str, n_demos: int, seed: int, output: Path, csv_files: tuple[P
         raise BadInput("-n/--n-demos does not apply to --from-csv (one demonstration per file)")
     if (csv_files or lasa_shape) and _given("seed"):
         raise BadInput("--seed applies to simulated demonstrations only")
-    _check_output(output)
-    _refuse_overwrite(output, *csv_files)
+    if not csv_files and _given("arm"):
+        raise BadInput("--arm applies to --from-csv only")
+    _check_paths(csv_files, [output, rerun_path])
     reporter = _reporter(quiet)
     source = "csv" if csv_files else "lasa" if lasa_shape else "simulated"
     reporter.stage(f"capture: {source} demonstrations for {task}")
@@ -261,7 +272,7 @@ def capture(task: str, n_demos: int, seed: int, output: Path, csv_files: tuple[P
         demos = stages.capture(task, count, seed, source=source, files=[str(p) for p in csv_files], arm=arm,
                                shape=lasa_shape or "Sine", progress=update)
         demos.save(output)
-        space = "task" if stages.is_task_space(demos.names) else "joint"
+        space = stages.space_of(demos.names)
         recording.log_demos(demos, space=space)
     result = {"output": str(output), "task": task, "source": source, "space": space, "n_demos": demos.n_demos,
               "n_dof": demos.n_dof, "names": list(demos.names), "durations": demos.durations}
@@ -301,8 +312,7 @@ def fit(demos_path: Path, output: Path, method: str, max_components: int, n_comp
     from . import stages
 
     demos = _load("demos", demos_path)
-    _check_output(output)
-    _refuse_overwrite(output, demos_path)
+    _check_paths([demos_path], [output, rerun_path])
     reporter = _reporter(quiet)
     reporter.stage(f"fit: {method} on {demos.n_demos} demonstrations x {demos.n_dof} DOF")
     with _recording(rerun_path, spawn, "fit", quiet) as recording:
@@ -334,7 +344,7 @@ def fit(demos_path: Path, output: Path, method: str, max_components: int, n_comp
               "the demonstrated goal's orientation (IK).")
 @click.option("--goal-cup", metavar="X,Y,Z", help="Pouring: turn the final pose about the s0 axis to face "
               "a cup at x, y, z (m).")
-@click.option("--duration", type=click.FloatRange(0, 600, min_open=True), metavar="SECONDS",
+@click.option("--duration", type=click.FloatRange(0.1, 600), metavar="SECONDS",
               help="New duration (s); default the demonstrations' mean.")
 @common_options
 def retarget(model_path: Path, output: Path, start: str | None, goal: str | None, goal_xyz: str | None,
@@ -356,8 +366,7 @@ def retarget(model_path: Path, output: Path, start: str | None, goal: str | None
     from . import stages
 
     model = _load("model", model_path)
-    _check_output(output)
-    _refuse_overwrite(output, model_path)
+    _check_paths([model_path], [output, rerun_path])
     n = model.n_dof_
     kwargs = {"start": parse_numbers("--start", start, n), "goal": parse_numbers("--goal", goal, n),
               "goal_xyz": parse_numbers("--goal-xyz", goal_xyz, 3),
@@ -368,7 +377,7 @@ def retarget(model_path: Path, output: Path, start: str | None, goal: str | None
     with _recording(rerun_path, spawn, "retarget", quiet) as recording:
         reference = stages.retarget(model, **kwargs)
         reference.joint.save(output)
-        space = "task" if stages.is_task_space(model.names_) else "joint"
+        space = stages.space_of(model.names_)
         recording.log_trajectory("retargeted", reference.motion, space=space)
     result = {"output": str(output), "space": space, "start": reference.start, "goal": reference.goal,
               "duration": reference.motion.duration, "n_samples": len(reference.joint.t)}
@@ -388,7 +397,7 @@ def retarget(model_path: Path, output: Path, start: str | None, goal: str | None
 @click.option("--payload", type=click.FloatRange(0, 10), metavar="KG", help="Unknown payload mass (kg).")
 @click.option("--env-option", "env_options", multiple=True, metavar="KEY=VALUE",
               help="reset() option, repeatable, e.g. cup_pos=0.779,0.019,-0.22.")
-@click.option("--duration", type=click.FloatRange(0, 600, min_open=True), metavar="SECONDS",
+@click.option("--duration", type=click.FloatRange(0.1, 600), metavar="SECONDS",
               help="Episode length (s); default and at most: until the environment ends the episode "
                    "(TRAJ plus the task's settle time; 20 s without TRAJ).")
 @click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Environment reset seed.")
@@ -431,11 +440,7 @@ def track(traj_path: Path | None, env_id: str, controller: str, payload: float |
         if key == "payload_mass" and payload is not None:
             raise BadInput("give --payload or --env-option payload_mass, not both")
         options[key] = value
-    _check_output(output)
-    _refuse_overwrite(output, traj_path)
-    if series is not None:
-        _check_output(series)
-        _refuse_overwrite(series, traj_path)
+    _check_paths([traj_path], [output, series, rerun_path])
     if trajectory is not None and duration is not None and duration > trajectory.duration + stages.SETTLE_BOUND:
         raise BadInput(f"--duration {duration:g} s is longer than the episode (TRAJ lasts "
                        f"{trajectory.duration:.2f} s plus the task's settle time)")
@@ -446,7 +451,7 @@ def track(traj_path: Path | None, env_id: str, controller: str, payload: float |
             metrics = stages.track(trajectory, env_id, controller=controller, payload=payload, env_options=options,
                                    duration=duration, seed=seed, progress=update)
         recording.log_tracking(controller, metrics)
-        recording.log_scene(controller, stages._robot_model(env_id), metrics)
+        recording.log_scene(controller, stages.robot_model(env_id), metrics)
     summary = artifacts.tracking_summary(metrics)
     if series is not None:
         artifacts.save_tracking(series, metrics)
@@ -491,8 +496,7 @@ def run(scenario: str | None, runs_dir: Path, overrides: tuple[str, ...], quiet:
 
     path = find_scenario(scenario)
     config = load_scenario(path, overrides)
-    if rerun_path is not None:
-        _check_output(rerun_path)
+    _check_paths([path], [rerun_path])
     reporter = Reporter(quiet=quiet)
     reporter.stage(f"run: scenario {config['name']} ({path})")
     outcome = run_scenario(config, runs_dir, scenario_file=str(path), reporter=reporter, spawn=spawn,
@@ -502,9 +506,10 @@ def run(scenario: str | None, runs_dir: Path, overrides: tuple[str, ...], quiet:
     if rerun_path is not None:
         import shutil
 
-        tmp = rerun_path.with_name(f".{rerun_path.name}.tmp")
-        shutil.copyfile(run_dir / artifacts.RECORDING, tmp)
-        tmp.replace(rerun_path)
+        from dmp_pipeline._npz import atomic_output
+
+        with atomic_output(rerun_path) as out, open(run_dir / artifacts.RECORDING, "rb") as recording:
+            shutil.copyfileobj(recording, out)
     manifest = json.loads((run_dir / artifacts.MANIFEST).read_text(encoding="utf-8"))
     result = {"run_dir": str(run_dir), "passed": outcome["passed"], "artifacts": manifest["artifacts"],
               "metrics": outcome["metrics"]}
@@ -542,8 +547,8 @@ def report(run_dir: Path, out_dir: Path | None, quiet: bool, as_json: bool, reru
     from .report import make_report
 
     Reporter(quiet=quiet).stage(f"report: {run_dir}")
-    if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
+    if rerun_path is not None and run_dir.is_dir() and rerun_path.resolve().is_relative_to(run_dir.resolve()):
+        raise BadInput(f"{rerun_path}: inside the run directory; choose a file outside it")
     with _recording(rerun_path, spawn, f"report-{run_dir.name}", quiet) as recording:
         paths = make_report(run_dir, out_dir)
         for path in paths:

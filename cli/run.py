@@ -48,6 +48,10 @@ def source_revision() -> str | None:
     """The git commit of the source tree (with ``+dirty`` for local changes), if it is a checkout."""
     root = Path(__file__).resolve().parent.parent
     try:
+        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=root, capture_output=True, text=True,
+                             timeout=5, check=True).stdout.strip()
+        if Path(top).resolve() != root:                 # installed inside some other checkout
+            return None
         commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
                                 timeout=5, check=True).stdout.strip()
         dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
@@ -86,13 +90,16 @@ def evaluate_checks(case: Mapping[str, Any], metrics: Mapping[str, Any],
     out = []
     task = metrics["task_info"]
     for name, wanted in case["expect"].items():
+        note = ""
         if name == "poured_min":
             value = float(task.get("poured", float("nan")))
             threshold, passed = wanted, value >= wanted
         elif name == "within_band":
             value = float(np.max(metrics["max_abs_error_after_transient"]))
             threshold = float(metrics["band"])
-            passed = bool(metrics["within_band_after_transient"]) == wanted
+            passed = bool(metrics["within_band_after_transient"]) == wanted and np.isfinite(value)
+            if not np.isfinite(value):
+                note = "not measured: the episode ended within the first 4 s"
         elif name in ("ink_error_below_demos", "smoother_than_demos"):
             key, demo_key = (("ink_error", "demo_ink_error") if name == "ink_error_below_demos"
                              else ("drawn_jerk", "demo_jerk"))
@@ -100,12 +107,15 @@ def evaluate_checks(case: Mapping[str, Any], metrics: Mapping[str, Any],
             threshold = float(demo_stats[demo_key]) if demo_stats else float("nan")
             achieved = value < threshold
             if name == "ink_error_below_demos":       # a short stroke near the curve is not a drawing
-                achieved = achieved and float(task.get("ink_length", 0.0)) >= MIN_INK_LENGTH * target_length()
+                length, needed = float(task.get("ink_length", 0.0)), MIN_INK_LENGTH * target_length()
+                if length < needed:
+                    achieved = False
+                    note = f"ink only {1e3 * length:.0f} mm long, the curve needs {1e3 * needed:.0f} mm"
             passed = bool(achieved) == wanted
         else:  # pragma: no cover - the scenario schema allows no other checks
             raise KeyError(name)
         out.append({"case": case["name"], "check": name, "value": value, "threshold": threshold,
-                    "passed": bool(passed)})
+                    "passed": bool(passed), "note": note})
     return out
 
 
@@ -136,13 +146,9 @@ def preflight(scenario: Mapping[str, Any], source: str) -> None:
 
 def _in_stage(key: str, call: Any, *args: Any, **kwargs: Any) -> Any:
     """Run a stage; a bad-input error is re-raised naming the scenario key it came from."""
-    from dmp_pipeline.errors import InvalidInputError
-
     try:
         return call(*args, **kwargs)
-    except InvalidInputError as exc:
-        raise stages.StageError(f"{key}: {exc}") from None
-    except ValueError as exc:                    # envs' OptionError, IK input errors
+    except ValueError as exc:                    # InvalidInputError, envs' OptionError, IK input errors
         raise stages.StageError(f"{key}: {exc}") from None
 
 
@@ -193,7 +199,7 @@ def run_scenario(scenario: Mapping[str, Any], runs_dir: str | os.PathLike = "run
                  quiet: bool = False) -> dict[str, Any]:
     """Run a validated scenario; returns ``{"run_dir", "metrics", "passed"}``.
 
-    Writes into a new directory under ``runs_dir`` (or into the existing empty ``run_dir``).
+    Writes into a new directory under ``runs_dir`` (or into ``run_dir``, created if needed).
     On an error the manifest's status becomes ``"failed"`` (with the message) and the error
     is raised again; files already written stay complete (each is written atomically).
     """
@@ -212,14 +218,14 @@ def run_scenario(scenario: Mapping[str, Any], runs_dir: str | os.PathLike = "run
             _run(scenario, directory, manifest, metrics, recording, reporter)
             recording.log_text("summary", format_summary(metrics))
             recording.send_blueprint()
+        metrics["passed"] = all(check["passed"] for check in metrics["checks"])
+        artifacts.write_json_atomic(directory / artifacts.METRICS, metrics)
+        manifest.add("metrics", None, artifacts.METRICS)
+        manifest.finish("complete", passed=metrics["passed"])
     except BaseException as exc:
         manifest.drop_missing(directory)
         manifest.finish("failed", error=f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__)
         raise
-    metrics["passed"] = all(check["passed"] for check in metrics["checks"])
-    artifacts.write_json_atomic(directory / artifacts.METRICS, metrics)
-    manifest.add("metrics", None, artifacts.METRICS)
-    manifest.finish("complete", passed=metrics["passed"])
     return {"run_dir": directory, "metrics": metrics, "passed": metrics["passed"]}
 
 
@@ -238,7 +244,7 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
                               shape=capture["shape"], progress=update)
         demos.save(directory / artifacts.DEMOS)
         manifest.add("demos", None, artifacts.DEMOS)
-        space = "task" if stages.is_task_space(demos.names) else "joint"
+        space = stages.space_of(demos.names)
         recording.log_demos(demos, space=space)
         if space == "task" and scenario["task"] == "draw":
             demo_stats = stages.demo_draw_statistics(demos)
@@ -284,7 +290,7 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
         artifacts.save_tracking(directory / relpath, result)
         manifest.add("tracking", case["name"], relpath)
         recording.log_tracking(case["name"], result)
-        recording.log_scene(case["name"], stages._robot_model(case["env"]), result)
+        recording.log_scene(case["name"], stages.robot_model(case["env"]), result)
         metrics["cases"][case["name"]] = {**artifacts.tracking_summary(result),
                                           "trajectory": case["trajectory"]}
         metrics["checks"] += evaluate_checks(case, result, demo_stats)
@@ -353,7 +359,8 @@ def format_summary(metrics: Mapping[str, Any]) -> str:
         lines.append(f"fit: {fit['method']}{components}, fit error "
                      f"{', '.join(f'{1e3 * e:.3g}' for e in fit['fit_error'])} {unit}")
     for check in metrics["checks"]:
+        note = f" ({check['note']})" if check.get("note") else ""
         lines.append(f"check {check['case']}.{check['check']}: {check['value']:.4g} vs {check['threshold']:.4g} "
-                     f"-> {'pass' if check['passed'] else 'FAIL'}")
+                     f"-> {'pass' if check['passed'] else 'FAIL'}{note}")
     return "\n".join(lines)
 

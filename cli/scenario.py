@@ -15,10 +15,11 @@ Schema (every table and key; defaults in brackets)::
 
     [capture]                      # absent for "circle" (no demonstrations needed)
     source = "simulated"           # "simulated" | "csv" | "lasa" ["simulated"]
-    n_demos = 5                    # int 1..50 [5] (simulated)
-    files = ["rec1.csv"]           # list of str (csv; relative to the scenario file)
-    arm = "left"                   # "left" | "right" ["left"] (csv)
-    shape = "Sine"                 # str ["Sine"] (lasa: a LASA handwriting shape, placed on the paper)
+    n_demos = 5                    # int 1..50 [simulated: 5; lasa: all of the shape's]; not for csv
+    files = ["rec1.csv"]           # list of str (csv only; relative to the scenario file, or to the
+                                   # current directory when given with --set)
+    arm = "left"                   # "left" | "right" ["left"] (csv only)
+    shape = "Sine"                 # str ["Sine"] (lasa only: a LASA handwriting shape, placed on the paper)
 
     [fit]
     method = "gmm"                 # "gmm" | "lwr" ["gmm"]
@@ -29,11 +30,13 @@ Schema (every table and key; defaults in brackets)::
 
     [[retarget]]                   # zero or more retargeted motions, each a trajectory named "retarget-<name>"
     name = "other-cup"             # str, required, [a-z0-9_-]+
-    goal = [q1, ..., q7]           # joint goal (rad), or
+    goal = [q1, ..., q7]           # goal in the model's space (7 joints, rad; draw from simulated or
+                                   # lasa demos: x, y, z in m), or
     goal_xyz = [x, y, z]           # tool-point goal (m, base frame; IK keeps the demo goal's orientation), or
-    goal_cup = [x, y, z]           # pour: the final pose turned about the s0 axis to face a cup there (m)
-    start = [q1, ..., q7]          # optional new start (rad)
-    duration = 5.0                 # optional new duration (s, > 0)
+    goal_cup = [x, y, z]           # pour: the final pose turned about the s0 axis to face a cup there
+                                   # (m; the cup must stand on the table)
+    start = [q1, ..., q7]          # optional new start (the model's space)
+    duration = 5.0                 # optional new duration (s, 0.1..600)
 
     [[cases]]                      # one or more closed-loop runs
     name = "reproduction"          # str, required, [a-z0-9_-]+, unique
@@ -41,11 +44,13 @@ Schema (every table and key; defaults in brackets)::
     env = "BaxterPour-v0"          # a registered environment [the task's]
     controller = "rbfnn"           # "rbfnn" | "no-nn" | "computed-torque" ["rbfnn"]
     payload = 0.94                 # kg >= 0 [the environment's default]
-    duration = 20.0                # s > 0 [the trajectory's duration + the task's settle time; env-default: 20]
+    duration = 20.0                # s, 0.1..600 [the trajectory's duration + the task's settle time;
+                                   # env-default: 20]
     env_options = { cup_pos = [0.779, 0.019, -0.22] }   # reset options [none]
     [cases.expect]                 # checks (all optional)
     poured_min = 0.9               # poured share >= (pour)
-    within_band = true             # every |e| <= delta_inf after the first 4 s (the paper's claim)
+    within_band = true             # every |e| <= delta_inf after the first 4 s (the paper's claim;
+                                   # needs a case longer than 4 s)
     ink_error_below_demos = true   # ink trace closer to the sinusoid than the demos on average (draw)
     smoother_than_demos = true     # lower mean squared jerk of the drawn path than the demos (draw)
 
@@ -72,6 +77,10 @@ METHODS = ("gmm", "lwr")
 CONTROLLERS = ("rbfnn", "no-nn", "computed-torque")
 #: Default environment of each task.
 TASK_ENVS = {"pour": "BaxterPour-v0", "draw": "BaxterDraw-v0", "circle": "BaxterTrack-v0"}
+#: Shortest duration of a case or a retargeted motion (s).
+MIN_DURATION = 0.1
+#: The tracking checks look at errors after this transient (s): the circle's first period.
+TRANSIENT = 4.0
 #: Duration of an "env-default" case when none is given (s): five circle periods.
 ENV_DEFAULT_DURATION = 20.0
 _NAME = re.compile(r"^[a-z0-9][a-z0-9_-]*$")
@@ -134,7 +143,7 @@ class _Checker:
             self.fail(key, f"must be a number, got {_type_name(value)}")
         value = float(value)
         if not math.isfinite(value) or value < low or value > high or (low_open and value == low):
-            bound = f"> {low:g}" if low_open else f"in [{low:g}, {high:g}]"
+            bound = f"in ({low:g}, {high:g}]" if low_open else f"in [{low:g}, {high:g}]"
             self.fail(key, f"must be {bound}, got {value:g}")
         return value
 
@@ -153,7 +162,14 @@ class _Checker:
 def _capture(check: _Checker, raw: object, base: Path | None, task: str) -> dict[str, Any]:
     table = check.table("capture", raw, _CAPTURE)
     out: dict[str, Any] = {"source": check.string("capture.source", table.get("source", "simulated"), SOURCES)}
-    out["n_demos"] = check.integer("capture.n_demos", table.get("n_demos", 5), 1, 50)
+    for key, source in (("files", "csv"), ("arm", "csv"), ("shape", "lasa")):
+        if key in table and out["source"] != source:
+            check.fail(f"capture.{key}", f"applies to source = \"{source}\" only")
+    if "n_demos" in table and out["source"] == "csv":
+        check.fail("capture.n_demos", "does not apply to source = \"csv\" (one demonstration per file)")
+    default_n = None if out["source"] == "lasa" else 5             # LASA: all of the shape's demos
+    out["n_demos"] = (check.integer("capture.n_demos", table["n_demos"], 1, 50) if "n_demos" in table
+                      else default_n)
     out["arm"] = check.string("capture.arm", table.get("arm", "left"), ("left", "right"))
     out["shape"] = check.string("capture.shape", table.get("shape", "Sine"))
     files = table.get("files", [])
@@ -177,6 +193,13 @@ def _capture(check: _Checker, raw: object, base: Path | None, task: str) -> dict
             check.fail("capture.source", str(exc))
         if out["shape"] not in shapes:
             check.fail("capture.shape", f"unknown LASA shape {out['shape']!r} (known: {', '.join(shapes)})")
+        if out["n_demos"] is not None:
+            from dmp_pipeline.demos import DemoSet
+
+            available = DemoSet.from_lasa(out["shape"]).n_demos
+            if out["n_demos"] > available:
+                check.fail("capture.n_demos", f"the LASA shape {out['shape']!r} has {available} demonstrations, "
+                                              f"got {out['n_demos']}")
     return out
 
 
@@ -189,7 +212,7 @@ def _fit(check: _Checker, raw: object) -> dict[str, Any]:
             "n_basis": check.integer("fit.n_basis", table.get("n_basis", 50), 2, 500)}
 
 
-def _retarget(check: _Checker, index: int, raw: object, task: str) -> dict[str, Any]:
+def _retarget(check: _Checker, index: int, raw: object, task: str, n_model: int) -> dict[str, Any]:
     key = f"retarget[{index}]"
     table = check.table(key, raw, _RETARGET)
     if "name" not in table:
@@ -199,17 +222,25 @@ def _retarget(check: _Checker, index: int, raw: object, task: str) -> dict[str, 
     if len(goals) > 1:
         check.fail(key, f"give one of goal, goal_xyz, goal_cup, not {' and '.join(goals)}")
     if "goal" in table:
-        out["goal"] = check.vector(f"{key}.goal", table["goal"], 7 if task != "draw" else 3)
+        out["goal"] = check.vector(f"{key}.goal", table["goal"], n_model)
     if "goal_xyz" in table:
         out["goal_xyz"] = check.vector(f"{key}.goal_xyz", table["goal_xyz"], 3)
     if "goal_cup" in table:
         if task != "pour":
             check.fail(f"{key}.goal_cup", "is only for the pour task")
         out["goal_cup"] = check.vector(f"{key}.goal_cup", table["goal_cup"], 3)
+        from envs.base import OptionError
+        from envs.tasks.pour import validate_cup_pos
+
+        try:
+            validate_cup_pos(out["goal_cup"])
+        except OptionError as exc:
+            reason = str(exc).replace("option 'cup_pos': ", "").replace("option 'cup_pos' ", "")
+            check.fail(f"{key}.goal_cup", reason)
     if "start" in table:
-        out["start"] = check.vector(f"{key}.start", table["start"], 7 if task != "draw" else 3)
+        out["start"] = check.vector(f"{key}.start", table["start"], n_model)
     if "duration" in table:
-        out["duration"] = check.number(f"{key}.duration", table["duration"], 0.0, 600.0, low_open=True)
+        out["duration"] = check.number(f"{key}.duration", table["duration"], MIN_DURATION, 600.0)
     return out
 
 
@@ -232,7 +263,7 @@ def _case(check: _Checker, index: int, raw: object, task: str, trajectories: Seq
     if "payload" in table:
         out["payload"] = check.number(f"{key}.payload", table["payload"], 0.0, 10.0)
     if "duration" in table:
-        out["duration"] = check.number(f"{key}.duration", table["duration"], 0.0, 600.0, low_open=True)
+        out["duration"] = check.number(f"{key}.duration", table["duration"], MIN_DURATION, 600.0)
     options = check.table(f"{key}.env_options", table.get("env_options", {}), _any_keys(table.get("env_options")))
     for name in ("reference", "payload_mass"):
         if name in options:
@@ -256,6 +287,9 @@ def _case(check: _Checker, index: int, raw: object, task: str, trajectories: Seq
         if needed_task is not None and (task != needed_task or source == "csv"):
             check.fail(f"{key}.expect.{name}", "compares with task-space drawing demonstrations "
                                                "(task draw, source simulated or lasa)")
+    if "within_band" in checks and out.get("duration", math.inf) <= TRANSIENT:
+        check.fail(f"{key}.expect.within_band", f"is measured after the first {TRANSIENT:g} s; the case's "
+                                                f"duration is {out['duration']:g} s")
     out["expect"] = checks
     return out
 
@@ -293,7 +327,8 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<scenario>",
         retargets = table.get("retarget", [])
         if not isinstance(retargets, list):
             check.fail("retarget", "must be an array of tables ([[retarget]])")
-        out["retarget"] = [_retarget(check, i, r, task) for i, r in enumerate(retargets)]
+        n_model = 3 if task == "draw" and out["capture"]["source"] != "csv" else 7   # task space or joints
+        out["retarget"] = [_retarget(check, i, r, task, n_model) for i, r in enumerate(retargets)]
         names = [r["name"] for r in out["retarget"]]
         if len(set(names)) != len(names):
             check.fail("retarget", f"names must be unique, got {names}")
@@ -351,6 +386,8 @@ def apply_overrides(raw: Mapping[str, Any], overrides: Sequence[str]) -> dict[st
     out = copy.deepcopy(dict(raw))
     for text in overrides:
         path, value = _parse_override(text)
+        if path == ["capture", "files"] and isinstance(value, list):    # names typed here: relative to cwd
+            value = [str(Path(v).resolve()) if isinstance(v, str) else v for v in value]
         _assign(out, path, value, text)
     return out
 
@@ -378,10 +415,10 @@ def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, 
 def _override_culprit(message: str, overrides: Sequence[str]) -> str | None:
     """The ``--set`` argument whose key the message names, if any."""
     for text in overrides:
-        key = text.partition("=")[0].strip()
-        parts = key.split(".")
-        shown = parts[0] + "".join(f"[{p}]" if p.isdigit() or p == "*" else f".{p}" for p in parts[1:])
-        if f": {shown}" in message or (("[*]" in shown) and f": {shown.split('[*]')[0]}[" in message):
+        parts = text.partition("=")[0].strip().split(".")
+        pattern = re.escape(parts[0]) + "".join(
+            r"\[\d+\]" if p == "*" else rf"\[{p}\]" if p.isdigit() else rf"\.{re.escape(p)}" for p in parts[1:])
+        if re.search(rf": {pattern}(?=[:.\[])", message):
             return text
     return None
 

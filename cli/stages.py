@@ -47,6 +47,11 @@ def is_task_space(names: Sequence[str]) -> bool:
     return tuple(names) == TASK_SPACE_NAMES
 
 
+def space_of(names: Sequence[str]) -> str:
+    """``"task"`` for a tool-point path (x, y, z, m), else ``"joint"`` (rad)."""
+    return "task" if is_task_space(names) else "joint"
+
+
 # ----------------------------------------------------------------------------- capture
 def capture(task: str, n_demos: int | None = 5, seed: int = 0, *, source: str = "simulated",
             files: Sequence[str] = (), arm: str = "left", shape: str = "Sine",
@@ -134,7 +139,7 @@ def fit(demos: DemoSet, method: str = "gmm", *, max_components: int = 10, n_comp
     task = is_task_space(demos.names)
     summary: dict[str, Any] = {
         "method": method, "names": list(demos.names), "units": "m" if task else "rad",
-        "space": "task" if task else "joint", "n_demos": demos.n_demos,
+        "space": space_of(demos.names), "n_demos": demos.n_demos,
         "n_components": ([int(k) for k in np.atleast_1d(model.n_components_)] if method == "gmm" else None),
         "fit_error": reproduction_errors(model, demos).tolist(),
         "params": {k: v for k, v in model.get_params().items() if isinstance(v, (int, float, str, type(None)))},
@@ -155,8 +160,9 @@ class Reference:
 
 
 @functools.lru_cache(maxsize=4)
-def _robot_model(env_id: str | None = None):
-    """The MuJoCo model used for IK: an environment's (its tool site), or the bare robot's."""
+def robot_model(env_id: str | None = None):
+    """An environment's MuJoCo model (cached; IK in its scene, the geometry of its 3-D view), or
+    the bare robot's for ``None``."""
     if env_id is None:
         from envs.robot import BaxterConfig, build_model
 
@@ -178,7 +184,7 @@ def tool_pose(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     from envs.robot import TOOL_SITE, get_handles
 
-    model = _robot_model()
+    model = robot_model()
     data = mujoco.MjData(model)
     handles = get_handles(model)
     data.qpos[handles.qpos_adr] = q
@@ -206,7 +212,7 @@ def joint_goal_for_xyz(model: DMPModel, xyz: Sequence[float]) -> np.ndarray:
     target = _vector("goal-xyz", xyz, 3)
     _, rotation = tool_pose(model.goal_)
     try:
-        solution = solve_pose(_robot_model(), target, rotation, q_init=np.asarray(model.goal_, dtype=float))
+        solution = solve_pose(robot_model(), target, rotation, q_init=np.asarray(model.goal_, dtype=float))
     except UnreachableTargetError:
         raise StageError(f"goal-xyz {target.tolist()} is out of reach with the demonstrated goal's "
                          f"orientation") from None
@@ -291,7 +297,7 @@ def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Seq
         from envs.tasks.draw import task_to_joint_reference
 
         try:
-            joint = task_to_joint_reference(_robot_model(ik_env), motion)
+            joint = task_to_joint_reference(robot_model(ik_env), motion)
         except UnreachableTargetError as exc:
             index = min(max(exc.index, 0), len(motion.t) - 1)
             raise StageError(f"the tool path is out of reach at t = {motion.t[index]:.2f} s, (x, y, z) = "

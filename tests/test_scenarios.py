@@ -82,7 +82,18 @@ def test_defaults_are_filled_in():
     (minimal(cases=[{"name": "a", "controller": "pid"}]), "cases[0].controller: must be one of rbfnn"),
     (minimal(cases=[{"name": "a", "trajectory": "retarget-x"}]), "cases[0].trajectory: must be one of"),
     (minimal(cases=[{"name": "a", "payload": -1}]), "cases[0].payload: must be in [0, 10]"),
-    (minimal(cases=[{"name": "a", "duration": 0}]), "cases[0].duration: must be > 0"),
+    (minimal(cases=[{"name": "a", "duration": 0}]), "cases[0].duration: must be in [0.1, 600], got 0"),
+    (minimal(cases=[{"name": "a", "duration": 3.0, "expect": {"within_band": True}}]),
+     "cases[0].expect.within_band: is measured after the first 4 s; the case's duration is 3 s"),
+    (minimal(capture={"files": ["a.csv"]}), "capture.files: applies to source = \"csv\" only"),
+    (minimal(capture={"arm": "right"}), "capture.arm: applies to source = \"csv\" only"),
+    (minimal(capture={"shape": "Sine"}), "capture.shape: applies to source = \"lasa\" only"),
+    (minimal(task="draw", capture={"source": "lasa", "n_demos": 40}),
+     "capture.n_demos: the LASA shape 'Sine' has"),
+    (minimal(retarget=[{"name": "r", "goal_cup": [5.0, 5.0, -0.22]}]),
+     "retarget[0].goal_cup: the cup is off the table"),
+    (minimal(retarget=[{"name": "r", "duration": 0.05}]), "retarget[0].duration: must be in [0.1, 600]"),
+    (minimal(task="draw", retarget=[{"name": "r", "goal": [0.0] * 7}]), "retarget[0].goal: must be a list of 3"),
     (minimal(cases=[{"name": "a", "expect": {"poured_min": 1.5}}]), "cases[0].expect.poured_min: must be in"),
     (minimal(cases=[{"name": "a", "expect": {"within_band": 1}}]), "cases[0].expect.within_band: must be true"),
     (minimal(retarget=[{"name": "r", "goal": [0.0] * 6}]), "retarget[0].goal: must be a list of 7 numbers"),
@@ -125,6 +136,19 @@ def test_bad_files(tmp_path):
     assert find_scenario("draw_sine.toml") == scenario_dir() / "draw_sine.toml"
 
 
+def test_csv_files_given_with_set_resolve_against_the_current_directory(tmp_path, write_recorder_csv,
+                                                                        monkeypatch):
+    write_recorder_csv("rec.csv")
+    (tmp_path / "scenarios").mkdir()
+    path = tmp_path / "scenarios" / "real.toml"
+    path.write_text('name = "real"\ntask = "pour"\n[capture]\nsource = "csv"\nfiles = ["../rec.csv"]\n'
+                    '[[cases]]\nname = "a"\n')
+    assert load_scenario(path)["capture"]["files"] == [str(path.parent / "../rec.csv")]
+    monkeypatch.chdir(tmp_path)
+    scenario = load_scenario(path, ['capture.files=["rec.csv"]'])
+    assert scenario["capture"]["files"] == [str(tmp_path / "rec.csv")]
+
+
 def test_csv_files_resolve_against_the_scenario_directory(tmp_path, write_recorder_csv):
     write_recorder_csv("a.csv")
     path = tmp_path / "real.toml"
@@ -139,8 +163,12 @@ def test_csv_files_resolve_against_the_scenario_directory(tmp_path, write_record
 def test_an_override_that_breaks_the_scenario_is_named():
     with pytest.raises(ScenarioError, match=r"capture.n_demo: unknown key .*\(from --set capture.n_demo=3\)"):
         load_scenario(find_scenario("pour"), ["capture.n_demo=3"])
-    with pytest.raises(ScenarioError, match=r"cases\[0\].duration: must be > 0.*\(from --set cases.\*.dur"):
+    with pytest.raises(ScenarioError, match=r"cases\[0\].duration: must be in .*\(from --set cases.\*.dur"):
         load_scenario(find_scenario("circle_payload"), ["cases.*.duration=0"])
+    # an override is named only for its own key
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(find_scenario("circle_payload"), ["cases.*.duration=5", "cases.0.controller=pid"])
+    assert str(info.value).endswith("(from --set cases.0.controller=pid)")
 
 
 @pytest.mark.parametrize("options, message", [
@@ -153,6 +181,24 @@ def test_environment_options_are_checked_before_any_work(tmp_path, options, mess
         run_scenario(scenario, tmp_path, scenario_file="s.toml")
     assert str(info.value).startswith("s.toml: ") and message in str(info.value)
     assert not list(tmp_path.iterdir())                              # no run directory
+
+
+def test_a_failure_while_writing_the_metrics_marks_the_run_failed(tmp_path, monkeypatch):
+    write = artifacts.write_json_atomic
+
+    def failing(path, value):
+        if Path(path).name == artifacts.METRICS:
+            raise OSError(28, "No space left on device")
+        write(path, value)
+
+    monkeypatch.setattr(artifacts, "write_json_atomic", failing)
+    scenario = validate_scenario({"name": "full", "task": "circle", "cases": [{"name": "a", "duration": 0.2}]})
+    with pytest.raises(OSError):
+        run_scenario(scenario, tmp_path)
+    (run_dir,) = tmp_path.iterdir()
+    manifest = json.loads((run_dir / artifacts.MANIFEST).read_text())
+    assert manifest["status"] == "failed" and "No space left" in manifest["error"]
+    assert "metrics" not in manifest["artifacts"]
 
 
 def test_a_stage_error_names_the_scenario_key(tmp_path, monkeypatch):
