@@ -316,8 +316,9 @@ def fit(demos_path: Path, output: Path, method: str, max_components: int, n_comp
     reporter = _reporter(quiet)
     reporter.stage(f"fit: {method} on {demos.n_demos} demonstrations x {demos.n_dof} DOF")
     with _recording(rerun_path, spawn, "fit", quiet) as recording:
-        model, summary = stages.fit(demos, method, max_components=max_components, n_components=n_components,
-                                    n_init=n_init, seed=seed)
+        with reporter.progress("  DOFs") as update:
+            model, summary = stages.fit(demos, method, max_components=max_components, n_components=n_components,
+                                        n_init=n_init, seed=seed, progress=update)
         model.save(output)
         recording.log_demos(demos, space=summary["space"])
         recording.log_model(model, demos)
@@ -546,11 +547,13 @@ def report(run_dir: Path, out_dir: Path | None, quiet: bool, as_json: bool, reru
     from .progress import Reporter
     from .report import make_report
 
-    Reporter(quiet=quiet).stage(f"report: {run_dir}")
+    reporter = Reporter(quiet=quiet)
+    reporter.stage(f"report: {run_dir}")
     if rerun_path is not None and run_dir.is_dir() and rerun_path.resolve().is_relative_to(run_dir.resolve()):
         raise BadInput(f"{rerun_path}: inside the run directory; choose a file outside it")
     with _recording(rerun_path, spawn, f"report-{run_dir.name}", quiet) as recording:
-        paths = make_report(run_dir, out_dir)
+        with reporter.progress("  figures") as update:
+            paths = make_report(run_dir, out_dir, progress=update)
         for path in paths:
             recording.log_image(path.stem, path)
     _emit(as_json, {"figures": [str(p) for p in paths]}, "\n".join(f"wrote {p}" for p in paths))

@@ -637,7 +637,7 @@ def _task_space(trajectory: Trajectory | None) -> Trajectory | None:
 
 
 def make_report(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = None, *,
-                dpi: int = 110) -> list[Path]:
+                dpi: int = 110, progress: Callable[[int, int], None] | None = None) -> list[Path]:
     """Draw the paper's figures for a run directory (see the module docstring for the list).
 
     Parameters
@@ -649,6 +649,8 @@ def make_report(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = 
         Where the PNG files go (created if needed); default ``run_dir/report``.
     dpi : int
         Resolution of the PNG files (dots per inch).
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each figure (progress bars).
 
     Returns
     -------
@@ -684,4 +686,6 @@ def make_report(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = 
         path = target / name
         _save_png_atomic(fig, path, int(dpi))
         written.append(path)
+        if progress is not None:
+            progress(len(written), len(plan))
     return written

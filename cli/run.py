@@ -253,9 +253,10 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
 
         fit = scenario["fit"]
         reporter.stage(f"fit: {fit['method']} on {demos.n_demos} demonstrations x {demos.n_dof} DOF")
-        model, summary = _in_stage("fit", stages.fit, demos, fit["method"], max_components=fit["max_components"],
-                                   n_components=fit["n_components"], n_init=fit["n_init"],
-                                   n_basis=fit["n_basis"], seed=seed)
+        with reporter.progress("  DOFs") as update:
+            model, summary = _in_stage("fit", stages.fit, demos, fit["method"],
+                                       max_components=fit["max_components"], n_components=fit["n_components"],
+                                       n_init=fit["n_init"], n_basis=fit["n_basis"], seed=seed, progress=update)
         model.save(directory / artifacts.MODEL)
         manifest.add("model", None, artifacts.MODEL)
         recording.log_model(model, demos)

@@ -130,12 +130,13 @@ def reproduction_errors(model: DMPModel, demos: DemoSet) -> np.ndarray:
 
 
 def fit(demos: DemoSet, method: str = "gmm", *, max_components: int = 10, n_components: int = 0,
-        n_init: int = 1, n_basis: int = 50, seed: int = 0) -> tuple[DMPModel, dict[str, Any]]:
+        n_init: int = 1, n_basis: int = 50, seed: int = 0,
+        progress: Callable[[int, int], None] | None = None) -> tuple[DMPModel, dict[str, Any]]:
     """Fit a motion model to ``demos``; returns it and a summary: ``names``, ``n_components``
     per DOF (gmm; BIC's choice), ``fit_error`` per DOF (:func:`reproduction_errors`),
     ``units`` and the hyper-parameters."""
     model = make_model(method, max_components=max_components, n_components=n_components, n_init=n_init,
-                       n_basis=n_basis, seed=seed).fit(demos)
+                       n_basis=n_basis, seed=seed).fit(demos, progress=progress)
     task = is_task_space(demos.names)
     summary: dict[str, Any] = {
         "method": method, "names": list(demos.names), "units": "m" if task else "rad",

@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -119,8 +119,11 @@ class DMPModel:
                 f"amplitude_ratio must be in [0, 1), got {self.amplitude_ratio!r}")
 
     # ------------------------------------------------------------------ fitting
-    def fit(self, demos: DemoSet) -> DMPModel:
-        """Learn one DMP per DOF from ``demos``; returns ``self``."""
+    def fit(self, demos: DemoSet, *, progress: Callable[[int, int], None] | None = None) -> DMPModel:
+        """Learn one DMP per DOF from ``demos``; returns ``self``.
+
+        ``progress(done, n_dof)``, if given, is called after each DOF's forcing term is fitted
+        (progress bars; it does not change the result)."""
         if not isinstance(demos, DemoSet):
             raise InvalidInputError(f"fit expects a DemoSet, got {type(demos).__name__}")
         self._validate_params()
@@ -144,10 +147,11 @@ class DMPModel:
         self.start_ = demos.starts.mean(axis=0)
         self.goal_ = demos.goals.mean(axis=0)
         self.duration_ = float(demos.durations.mean())
-        self._fit_forcing(self.phase_data_, self.forcing_data_)
+        self._fit_forcing(self.phase_data_, self.forcing_data_, progress)
         return self
 
-    def _fit_forcing(self, xi: np.ndarray, f: np.ndarray) -> None:  # pragma: no cover
+    def _fit_forcing(self, xi: np.ndarray, f: np.ndarray,
+                     progress: Callable[[int, int], None] | None = None) -> None:  # pragma: no cover
         raise NotImplementedError
 
     def _predict_forcing(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
@@ -368,7 +372,8 @@ class GMMDMP(DMPModel):
             return np.asarray(xi, dtype=float)
         return -np.log(np.maximum(xi, np.finfo(float).tiny)) / self.alpha1
 
-    def _fit_forcing(self, xi: np.ndarray, f: np.ndarray) -> None:
+    def _fit_forcing(self, xi: np.ndarray, f: np.ndarray,
+                     progress: Callable[[int, int], None] | None = None) -> None:
         self._padded = None
         xi = self.gmm_input(xi)
         options = dict(reg_covar=self.reg_covar, tol=self.tol, max_iter=self.max_iter,
@@ -394,6 +399,8 @@ class GMMDMP(DMPModel):
             log_likelihood.append(mixture.log_likelihood)
             converged.append(mixture.converged)
             chosen.append(mixture.n_components)
+            if progress is not None:
+                progress(dof + 1, f.shape[1])
         self.n_components_ = np.array(chosen, dtype=int)
         self.log_likelihood_ = np.array(log_likelihood)
         self.converged_ = np.array(converged, dtype=bool)
@@ -495,7 +502,8 @@ class LWRDMP(DMPModel):
         log_psi = -self.widths_[None, :] * (xi[:, None] - self.centres_[None, :]) ** 2
         return np.exp(log_psi - log_psi.max(axis=1, keepdims=True))
 
-    def _fit_forcing(self, xi: np.ndarray, f: np.ndarray) -> None:
+    def _fit_forcing(self, xi: np.ndarray, f: np.ndarray,
+                     progress: Callable[[int, int], None] | None = None) -> None:
         self.centres_ = np.exp(-self.alpha1 * np.linspace(0.0, 1.0, self.n_basis))
         spacing = np.abs(np.diff(self.centres_))
         spacing = np.append(spacing, spacing[-1])
@@ -511,6 +519,8 @@ class LWRDMP(DMPModel):
         self.weights_ = psi.T @ f / mass[:, None]
         residual = (f[:, None, :] - self.weights_[None, :, :]) ** 2
         self.spread_ = np.einsum("tb,tbd->bd", psi, residual) / mass[:, None]
+        if progress is not None:                                        # all DOFs in one solve
+            progress(f.shape[1], f.shape[1])
 
     def _predict_forcing(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         psi = self._activations(xi)

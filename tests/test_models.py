@@ -393,3 +393,16 @@ def test_one_dof_model(tmp_path):
     assert trajectory.q[-1, 0] == pytest.approx(1.0, abs=1e-9)
     model.save(tmp_path / "one.npz")
     np.testing.assert_array_equal(GMMDMP.load(tmp_path / "one.npz").rollout().q, model.rollout().q)
+
+
+def test_fit_reports_progress_per_dof_without_changing_the_result(small_demos):
+    calls = []
+    with_progress = GMMDMP(n_components=3).fit(small_demos,
+                                               progress=lambda done, total: calls.append((done, total)))
+    assert calls == [(1, 2), (2, 2)]
+    plain = GMMDMP(n_components=3).fit(small_demos)
+    for a, b in zip(with_progress.means_, plain.means_, strict=True):
+        np.testing.assert_array_equal(a, b)
+    lwr_calls = []
+    LWRDMP(n_basis=10).fit(small_demos, progress=lambda done, total: lwr_calls.append((done, total)))
+    assert lwr_calls == [(2, 2)]
