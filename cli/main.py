@@ -383,9 +383,12 @@ def retarget(model_path: Path, output: Path, start: str | None, goal: str | None
     result = {"output": str(output), "space": space, "start": reference.start, "goal": reference.goal,
               "duration": reference.motion.duration, "n_samples": len(reference.joint.t)}
     fmt = ", ".join
-    _emit(as_json, result, f"wrote {output}: {reference.motion.duration:.3f} s joint reference; start "
+    what = ("joint reference (IK of the tool-point motion); motion" if space == "task"
+            else "joint reference;")
+    unit = "x, y, z in m" if space == "task" else "rad"
+    _emit(as_json, result, f"wrote {output}: {reference.joint.duration:.3f} s {what} start "
                            f"[{fmt(f'{v:.4f}' for v in reference.start)}], goal "
-                           f"[{fmt(f'{v:.4f}' for v in reference.goal)}] ({'m' if space == 'task' else 'rad'})")
+                           f"[{fmt(f'{v:.4f}' for v in reference.goal)}] ({unit})")
 
 
 @cli.command(context_settings=CONTEXT)
@@ -427,6 +430,7 @@ def track(traj_path: Path | None, env_id: str, controller: str, payload: float |
 
     from . import stages
 
+    env_id = env_id.removeprefix("envs:")
     if env_id not in baxter_envs.ENVIRONMENTS:
         raise BadInput(f"unknown environment {env_id!r} (Baxter environments: "
                        f"{', '.join(baxter_envs.ENVIRONMENTS)})")

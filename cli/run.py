@@ -145,7 +145,8 @@ def preflight(scenario: Mapping[str, Any], source: str) -> None:
 
 
 def _in_stage(key: str, call: Any, *args: Any, **kwargs: Any) -> Any:
-    """Run a stage; a bad-input error is re-raised naming the scenario key it came from."""
+    """Run a stage; a bad-input error is re-raised naming the scenario key it came from
+    (``key`` is e.g. ``"s.toml: retarget[0]"``)."""
     try:
         return call(*args, **kwargs)
     except ValueError as exc:                    # InvalidInputError, envs' OptionError, IK input errors
@@ -215,7 +216,7 @@ def run_scenario(scenario: Mapping[str, Any], runs_dir: str | os.PathLike = "run
         with RunRecording(directory / artifacts.RECORDING, spawn=spawn, recording_name=directory.name,
                           quiet=quiet) as recording:
             manifest.add("recording", None, artifacts.RECORDING)
-            _run(scenario, directory, manifest, metrics, recording, reporter)
+            _run(scenario, directory, manifest, metrics, recording, reporter, scenario_file)
             recording.log_text("summary", format_summary(metrics))
             recording.send_blueprint()
         metrics["passed"] = all(check["passed"] for check in metrics["checks"])
@@ -230,8 +231,9 @@ def run_scenario(scenario: Mapping[str, Any], runs_dir: str | os.PathLike = "run
 
 
 def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metrics: dict[str, Any],
-         recording: Any, reporter: Reporter) -> None:
+         recording: Any, reporter: Reporter, scenario_file: str | None) -> None:
     seed = scenario["seed"]
+    where = f"{scenario_file}: " if scenario_file else ""
     references: dict[str, stages.Reference] = {}
     demo_stats = None
     if scenario["task"] != "circle":
@@ -239,7 +241,7 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
         count = f"{capture['n_demos']} " if capture["source"] == "simulated" else ""
         reporter.stage(f"capture: {count}{capture['source']} demonstrations for {scenario['task']}")
         with reporter.progress("  demonstrations") as update:
-            demos = _in_stage("capture", stages.capture, scenario["task"], capture["n_demos"], seed,
+            demos = _in_stage(f"{where}capture", stages.capture, scenario["task"], capture["n_demos"], seed,
                               source=capture["source"], files=capture["files"], arm=capture["arm"],
                               shape=capture["shape"], progress=update)
         demos.save(directory / artifacts.DEMOS)
@@ -254,7 +256,7 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
         fit = scenario["fit"]
         reporter.stage(f"fit: {fit['method']} on {demos.n_demos} demonstrations x {demos.n_dof} DOF")
         with reporter.progress("  DOFs") as update:
-            model, summary = _in_stage("fit", stages.fit, demos, fit["method"],
+            model, summary = _in_stage(f"{where}fit", stages.fit, demos, fit["method"],
                                        max_components=fit["max_components"], n_components=fit["n_components"],
                                        n_init=fit["n_init"], n_basis=fit["n_basis"], seed=seed, progress=update)
         model.save(directory / artifacts.MODEL)
@@ -270,7 +272,7 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
         for name, key, kwargs in targets:
             reporter.stage(f"retarget: {name}" + (f" ({_describe(kwargs)})" if kwargs else " (demonstrated "
                                                                                             "start and goal)"))
-            reference = _in_stage(key, stages.retarget, model, **kwargs)
+            reference = _in_stage(f"{where}{key}", stages.retarget, model, **kwargs)
             references[name] = reference
             _save_reference(directory, manifest, name, reference, space)
             recording.log_trajectory(name, reference.motion, space=space)
@@ -283,7 +285,7 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
         label = f"track: {case['name']} ({case['controller']} on {case['env']}, {case['trajectory']})"
         reporter.stage(label)
         with reporter.progress(f"  {case['name']}") as update:
-            result = _in_stage(f"cases[{index}]", stages.track, reference.joint if reference else None,
+            result = _in_stage(f"{where}cases[{index}]", stages.track, reference.joint if reference else None,
                                case["env"], controller=case["controller"], payload=case.get("payload"),
                                env_options=case["env_options"], duration=case.get("duration"),
                                seed=seed, scene_every=SCENE_EVERY, progress=update)

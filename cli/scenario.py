@@ -188,7 +188,7 @@ def _capture(check: _Checker, raw: object, base: Path | None, task: str) -> dict
         from dmp_pipeline.demos import lasa_shape_names
 
         try:
-            shapes = lasa_shape_names()
+            shapes = sorted(lasa_shape_names())
         except InvalidInputError as exc:
             check.fail("capture.source", str(exc))
         if out["shape"] not in shapes:
@@ -239,6 +239,15 @@ def _retarget(check: _Checker, index: int, raw: object, task: str, n_model: int)
             check.fail(f"{key}.goal_cup", reason)
     if "start" in table:
         out["start"] = check.vector(f"{key}.start", table["start"], n_model)
+    if n_model == 7:                                           # joint angles: within the joint limits
+        from .stages import StageError, check_joint_limits
+
+        for name in ("goal", "start"):
+            if name in out:
+                try:
+                    check_joint_limits(name, out[name])
+                except StageError as exc:
+                    check.fail(f"{key}.{name}", str(exc).removeprefix(f"{name}: "))
     if "duration" in table:
         out["duration"] = check.number(f"{key}.duration", table["duration"], MIN_DURATION, 600.0)
     return out
@@ -259,6 +268,9 @@ def _case(check: _Checker, index: int, raw: object, task: str, trajectories: Seq
     out["env"] = check.string(f"{key}.env", table.get("env", TASK_ENVS[task]), tuple(ENVIRONMENTS))
     if task == "circle" and out["env"] != TASK_ENVS["circle"]:
         check.fail(f"{key}.env", f"the circle task runs on {TASK_ENVS['circle']}, got {out['env']!r}")
+    if out["env"] not in (TASK_ENVS[task], TASK_ENVS["circle"]):
+        check.fail(f"{key}.env", f"the {task} task runs on {TASK_ENVS[task]} (or {TASK_ENVS['circle']} for "
+                                 f"tracking alone), got {out['env']!r}")
     out["controller"] = check.string(f"{key}.controller", table.get("controller", "rbfnn"), CONTROLLERS)
     if "payload" in table:
         out["payload"] = check.number(f"{key}.payload", table["payload"], 0.0, 10.0)

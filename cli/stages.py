@@ -38,6 +38,22 @@ TRAJECTORY_DT = 0.001
 SETTLE_BOUND = 5.0
 
 
+#: The environment whose own reference (the circle) runs for a given episode duration.
+CIRCLE_ENV = "BaxterTrack-v0"
+#: Longest episode of an environment's own reference (s); it ends itself much earlier.
+EPISODE_BOUND = 600.0
+
+
+def _default_motion_duration(env_id: str) -> float:
+    """The default ``duration`` (s) of an environment's own reference motion."""
+    import inspect
+
+    import gymnasium as gym
+
+    creator = gym.envs.registration.load_env_creator(gym.spec(env_id).entry_point)
+    return float(inspect.signature(creator).parameters["duration"].default)
+
+
 class StageError(InvalidInputError):
     """A stage cannot run with the given inputs (the message says why)."""
 
@@ -95,7 +111,7 @@ def _lasa(shape: str, n_demos: int | None) -> DemoSet:
     from dmp_pipeline.demos import lasa_shape_names
     from envs.demos_draw import lasa_draw_demonstrations
 
-    names = lasa_shape_names()
+    names = sorted(lasa_shape_names())
     if shape not in names:
         raise StageError(f"unknown LASA shape {shape!r} (known: {', '.join(names)})")
     if n_demos is None:
@@ -230,7 +246,7 @@ MIN_DURATION = 0.1
 LIMIT_TOLERANCE = 1e-3
 
 
-def _check_joint_limits(name: str, q: np.ndarray, t: np.ndarray | None = None) -> None:
+def check_joint_limits(name: str, q: np.ndarray, t: np.ndarray | None = None) -> None:
     """Refuse joint angles (7,) or a path (T, 7) beyond Baxter's left-arm joint limits
     (by more than :data:`LIMIT_TOLERANCE`)."""
     from envs.robot import ARM_JOINTS
@@ -289,7 +305,7 @@ def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Seq
     if not task:
         for name, value in (("start", new_start), ("goal", new_goal)):
             if value is not None:
-                _check_joint_limits(name, value)
+                check_joint_limits(name, value)
     if duration is not None and not (math.isfinite(duration) and duration >= MIN_DURATION):
         raise StageError(f"duration must be a number of s >= {MIN_DURATION}, got {duration!r}")
     motion = model.rollout(start=new_start, goal=new_goal, duration=duration, dt=TRAJECTORY_DT)
@@ -305,7 +321,7 @@ def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Seq
                              f"({', '.join(f'{v:.3f}' for v in exc.position)}) m") from None
     else:
         joint = motion
-    _check_joint_limits("the motion", joint.q, joint.t)
+    check_joint_limits("the motion", joint.q, joint.t)
     return Reference(motion, joint, motion.q[-1].copy(), motion.q[0].copy())
 
 
@@ -326,6 +342,7 @@ def track(trajectory: Trajectory | None, env_id: str, *, controller: str = "rbfn
     import envs
     from dmp_pipeline.control import evaluate_tracking
 
+    env_id = env_id.removeprefix("envs:")
     if env_id not in envs.ENVIRONMENTS:
         raise StageError(f"unknown environment {env_id!r} (Baxter environments: {', '.join(envs.ENVIRONMENTS)})")
     options = dict(env_options or {})
@@ -341,10 +358,17 @@ def track(trajectory: Trajectory | None, env_id: str, *, controller: str = "rbfn
         options["reference"] = trajectory
         limit = trajectory.duration + SETTLE_BOUND
         duration = limit if duration is None else min(float(duration), limit)
+    env_kwargs: dict[str, Any] = {}
+    if trajectory is None and env_id != CIRCLE_ENV:
+        # the env's own reference at its own speed ("duration" of the pour and draw envs is the
+        # motion's duration, not the episode's): the episode ends after it and the settle time
+        env_kwargs["duration"] = _default_motion_duration(env_id)
+        duration = EPISODE_BOUND if duration is None else float(duration)
     elif duration is None:
         duration = 20.0
     metrics = evaluate_tracking(env_id, "rbfnn" if controller is None else controller, duration=duration,
-                                seed=seed, env_options=options, scene_every=scene_every, progress=progress)
+                                seed=seed, env_options=options, scene_every=scene_every, progress=progress,
+                                env_kwargs=env_kwargs)
     if "ink" in metrics["task_info"]:
         from envs.tasks.draw import mean_squared_jerk
 

@@ -368,3 +368,20 @@ def test_the_default_scenario_runs_in_a_subprocess(tmp_path):
     verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(rrd)],
                             capture_output=True, text=True, timeout=120)
     assert verify.returncode == 0, verify.stderr
+
+
+def test_track_without_a_trajectory_plays_the_environments_own_motion_at_its_speed(tmp_path):
+    from envs.tasks.pour import HOLD_END, POUR_DURATION, PourTask
+
+    full, cut = tmp_path / "full.json", tmp_path / "cut.json"
+    assert invoke("track", "--env", "envs:BaxterPour-v0", "-o", str(full), "-q").exit_code == 0
+    metrics = json.loads(full.read_text())
+    episode = POUR_DURATION + HOLD_END + PourTask.settle_time         # the nominal pour holds its goal
+    assert metrics["n_steps"] == pytest.approx(episode / 0.001, abs=2)
+    assert metrics["task"]["poured"] >= 0.9
+    # --duration cuts the episode; it does not speed the motion up
+    assert invoke("track", "--env", "BaxterPour-v0", "--duration", "1", "-o", str(cut), "-q").exit_code == 0
+    short = json.loads(cut.read_text())
+    assert short["n_steps"] == 1000
+    assert max(short["max_abs_error"]) < 0.01 and short["clipped_torque_fraction"] == 0.0
+    assert short["within_band_after_transient"] is None            # nothing after the 4 s transient

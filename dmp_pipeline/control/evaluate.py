@@ -35,6 +35,7 @@ key                                unit       meaning
 ``rms_error``                      rad        RMS of e over the episode
 ``rms_error_after_transient``      rad        RMS of e for t >= ``transient``
 ``within_band_after_transient``    bool       all |e| <= ``band`` (default delta_inf) after it
+                                              (None for an episode shorter than ``transient``)
 ``envelope_violations``            steps      steps with some joint outside the envelope (35)
 ``envelope_violations_per_joint``  steps      the same per joint
 ``clipped_torque_fraction``        -          share of (step, joint) commands clipped
@@ -247,7 +248,7 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
         "rms_error": np.sqrt(np.mean(errors ** 2, axis=0)),
         "rms_error_after_transient": (np.sqrt(np.mean(errors[after] ** 2, axis=0)) if after.any()
                                       else np.full(n, np.nan)),
-        "within_band_after_transient": bool(after.any() and np.all(max_after <= band)),
+        "within_band_after_transient": bool(np.all(max_after <= band)) if after.any() else None,
         "envelope_violations": int(np.count_nonzero(violated.any(axis=1))),
         "envelope_violations_per_joint": np.count_nonzero(violated, axis=0),
         "clipped_torque_fraction": float(clipped_share.mean()),
