@@ -38,20 +38,9 @@ TRAJECTORY_DT = 0.001
 SETTLE_BOUND = 5.0
 
 
-#: The environment whose own reference (the circle) runs for a given episode duration.
-CIRCLE_ENV = "BaxterTrack-v0"
-#: Longest episode of an environment's own reference (s); it ends itself much earlier.
-EPISODE_BOUND = 600.0
-
-
-def _default_motion_duration(env_id: str) -> float:
-    """The default ``duration`` (s) of an environment's own reference motion."""
-    import inspect
-
-    import gymnasium as gym
-
-    creator = gym.envs.registration.load_env_creator(gym.spec(env_id).entry_point)
-    return float(inspect.signature(creator).parameters["duration"].default)
+#: Episode length (s) when an environment's own reference is tracked and no duration is given:
+#: the circle's five laps; the pour's and the drawing's own episodes end earlier by themselves.
+OWN_REFERENCE_DURATION = 20.0
 
 
 class StageError(InvalidInputError):
@@ -358,17 +347,10 @@ def track(trajectory: Trajectory | None, env_id: str, *, controller: str = "rbfn
         options["reference"] = trajectory
         limit = trajectory.duration + SETTLE_BOUND
         duration = limit if duration is None else min(float(duration), limit)
-    env_kwargs: dict[str, Any] = {}
-    if trajectory is None and env_id != CIRCLE_ENV:
-        # the env's own reference at its own speed ("duration" of the pour and draw envs is the
-        # motion's duration, not the episode's): the episode ends after it and the settle time
-        env_kwargs["duration"] = _default_motion_duration(env_id)
-        duration = EPISODE_BOUND if duration is None else float(duration)
     elif duration is None:
-        duration = 20.0
+        duration = OWN_REFERENCE_DURATION
     metrics = evaluate_tracking(env_id, "rbfnn" if controller is None else controller, duration=duration,
-                                seed=seed, env_options=options, scene_every=scene_every, progress=progress,
-                                env_kwargs=env_kwargs)
+                                seed=seed, env_options=options, scene_every=scene_every, progress=progress)
     if "ink" in metrics["task_info"]:
         from envs.tasks.draw import mean_squared_jerk
 

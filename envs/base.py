@@ -88,6 +88,9 @@ class BaxterEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+    #: Whether the constructor's ``duration`` (if any) is the episode's length. False: it is
+    #: the own reference's motion time (pour, draw), followed by holds and the settle time.
+    duration_is_episode = False
 
     def __init__(self, task: Task, *, render_mode: str | None = None,
                  gravity_compensation: bool = True, s1_effort_limit: float = 50.0,

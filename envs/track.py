@@ -14,5 +14,9 @@ class BaxterTrackEnv(BaxterEnv):
     is 0 (the task is an evaluation; metrics come from the tracking error).
     """
 
+    #: ``duration`` is the episode's length (the circle repeats for as long as asked), so
+    #: :func:`dmp_pipeline.control.evaluate_tracking` builds the env with its episode length.
+    duration_is_episode = True
+
     def __init__(self, *, duration: float = CIRCLE_DURATION, **kwargs) -> None:
         super().__init__(TrackTask(duration), **kwargs)

@@ -69,7 +69,6 @@ Plus ``controller``, ``env_id``, ``seed``, ``payload_mass`` (kg), ``duration`` (
 from __future__ import annotations
 
 import contextlib
-import inspect
 import time
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -90,9 +89,8 @@ def _make_env(env_id: str, duration: float, env_kwargs: Mapping[str, Any] | None
     importlib.import_module(module or "envs")       # registers the environments
     kwargs = dict(env_kwargs or {})
     if "duration" not in kwargs:
-        spec = gym.spec(name)
-        creator = gym.envs.registration.load_env_creator(spec.entry_point)
-        if "duration" in inspect.signature(creator).parameters:
+        creator = gym.envs.registration.load_env_creator(gym.spec(name).entry_point)
+        if getattr(creator, "duration_is_episode", False):   # e.g. the circle: as long as asked
             kwargs["duration"] = duration
     return gym.make(name, **kwargs)
 
@@ -115,8 +113,10 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
         Which controller (built for the environment's control step and effort limits), or an
         object with ``step(obs) -> tau`` (and optionally ``reset()``).
     duration : float
-        Episode length in s (passed to environments that take ``duration``; the loop also
-        stops at the environment's own end).
+        Episode length in s. Environments whose own reference lasts as long as asked
+        (``duration_is_episode``, e.g. the circle) are built with it; the others' own
+        references keep their speed (the pour's ``duration`` is its motion time), and the
+        loop stops at the environment's end of the episode if that comes first.
     seed : int
         Reset seed (the initial joint angles' jitter).
     env_options : dict, optional
