@@ -49,9 +49,6 @@ RUN_FORMAT = "baxter-lfd/run"
 TRACKING_FORMAT = "baxter-lfd/tracking"
 TRACKING_VERSION = 1
 
-#: DOF names of a task-space (tool-point) motion: x, y, z in m, base frame. Any other DOF
-#: names are joints (rad).
-TASK_SPACE_NAMES = ("x", "y", "z")
 #: Time series of :func:`dmp_pipeline.control.evaluate_tracking` kept in a tracking file
 #: (see its docstring for units and shapes).
 SERIES_KEYS = ("t", "q", "q_ref", "error", "delta", "tau", "compensation", "w_g_column_norms",

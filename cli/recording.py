@@ -117,11 +117,9 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from dmp_pipeline._npz import AtomicFile
-from dmp_pipeline.demos import BAXTER_ARM_JOINTS
+from dmp_pipeline.demos import BAXTER_ARM_JOINTS, TASK_SPACE_NAMES
 from dmp_pipeline.dmp import forcing_targets, phase
 from dmp_pipeline.models import GMMDMP
-
-from .artifacts import TASK_SPACE_NAMES
 
 if TYPE_CHECKING:
     import mujoco

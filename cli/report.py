@@ -55,10 +55,10 @@ import numpy as np
 
 from dmp_pipeline import DemoSet, Trajectory
 from dmp_pipeline._npz import atomic_output
+from dmp_pipeline.demos import TASK_SPACE_NAMES
 from dmp_pipeline.errors import InvalidInputError
 
 from . import artifacts
-from .artifacts import TASK_SPACE_NAMES
 
 if TYPE_CHECKING:                                   # matplotlib is optional
     from matplotlib.axes import Axes

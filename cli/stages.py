@@ -26,10 +26,9 @@ from typing import Any
 import numpy as np
 
 from dmp_pipeline import GMMDMP, LWRDMP, DemoSet, Trajectory
+from dmp_pipeline.demos import TASK_SPACE_NAMES
 from dmp_pipeline.errors import InvalidInputError
 from dmp_pipeline.models import DMPModel
-
-from .artifacts import TASK_SPACE_NAMES
 
 #: Sample interval of generated trajectories (s): the environments' 1 kHz control step.
 TRAJECTORY_DT = 0.001

@@ -43,6 +43,8 @@ from .trajectory import Trajectory
 DEMOSET_FORMAT = "baxter-lfd/demoset"
 DEMOSET_VERSION = 1
 BAXTER_ARM_JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
+#: DOF names of a task-space (tool-point) demonstration: x, y, z in m, base frame.
+TASK_SPACE_NAMES = ("x", "y", "z")
 _UNIFORM_TOLERANCE = 1e-3
 
 

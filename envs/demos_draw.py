@@ -50,6 +50,7 @@ import mujoco
 import numpy as np
 
 from dmp_pipeline import DemoSet
+from dmp_pipeline.demos import TASK_SPACE_NAMES
 
 from .draw import BaxterDrawEnv
 from .kinesthetic import Recording, guide
@@ -72,7 +73,7 @@ __all__ = ["TASK_NAMES", "DemonstratorConfig", "DrawingDemo", "DrawingPlan", "am
            "task_to_joint_reference"]
 
 #: DOF names of the task-space demonstrations (tool point, m, base frame).
-TASK_NAMES = ("x", "y", "z")
+TASK_NAMES = TASK_SPACE_NAMES
 
 
 @dataclass(frozen=True)
