@@ -28,8 +28,12 @@ from .progress import Reporter, Silent
 PACKAGES = ("baxter-lfd", "numpy", "scipy", "mujoco", "gymnasium", "numba", "click", "rerun-sdk")
 #: Ink length, as a share of the target sinusoid's length, needed for ``ink_error_below_demos``
 #: to count (the check compares distances to the curve; a short stroke near it is no drawing).
+#: The reproductions measured draw 0.245 m of ink along the 0.239 m curve; 0.9 leaves room for a
+#: stroke that starts or ends a little inside the curve's ends.
 MIN_INK_LENGTH = 0.9
-#: Scene samples of a closed-loop run are recorded every this many s (the rerun 3-D view).
+#: Scene samples of a closed-loop run are recorded every this many s (the rerun 3-D view):
+#: 20 Hz plays back smoothly, and a 20 s run's 400 samples keep logging at about 1.5 % of the
+#: run (benchmarks/bench_recording.py).
 SCENE_EVERY = 0.05
 
 
