@@ -62,6 +62,7 @@ Overrides (``baxter-lfd run --set KEY=VALUE``): a dotted key (``capture.n_demos`
 from __future__ import annotations
 
 import copy
+import importlib.resources
 import math
 import re
 import tomllib
@@ -436,8 +437,12 @@ def _override_culprit(message: str, overrides: Sequence[str]) -> str | None:
 
 
 def scenario_dir() -> Path:
-    """The directory of the bundled scenarios (``scenarios/`` next to the ``cli`` package)."""
-    return Path(__file__).resolve().parent.parent / "scenarios"
+    """The directory of the bundled scenarios: the ``scenarios`` package (the repository's top-level
+    ``scenarios/``, shipped in the wheel as package data), for editable and wheel installs alike."""
+    try:
+        return Path(str(importlib.resources.files("scenarios")))
+    except ModuleNotFoundError:     # an editable install made before scenarios/ became a package
+        return Path(__file__).resolve().parent.parent / "scenarios"
 
 
 def find_scenario(name_or_path: str | None) -> Path:
