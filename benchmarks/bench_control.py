@@ -11,7 +11,7 @@ Usage::
 What is measured, all in one run:
 
 1. **Closed loop.** ``BaxterTrack-v0`` (0.94 kg payload, seed 0) with
-   ``AdaptiveNeuralController.for_baxter()`` (float32 weights): wall time of
+   ``baxter_controller()`` (float32 weights): wall time of
    ``controller.step + env.step`` per control step, as a multiple of real time, and the
    environment step alone (replaying the recorded torques) for comparison. The recorded
    observations are the input of 2 and 3.
@@ -31,7 +31,7 @@ What is measured, all in one run:
    is smaller than the total).
 4. **JIT compile time** (not with ``--quick``): two fresh interpreters with an empty, then
    the filled numba cache (``NUMBA_CACHE_DIR``, a temporary directory): import of
-   ``dmp_pipeline.control``, ``for_baxter()`` (compiles or loads the float32 kernel) and the
+   ``dmp_pipeline.control``, ``envs.robot.baxter_controller()`` (compiles or loads the float32 kernel) and the
    first 40 steps.
 
 The reference (:class:`PlainReference`) transcribes the paper's equations with nothing
@@ -66,7 +66,10 @@ from numba import njit  # noqa: E402
 
 import envs  # noqa: E402,F401  (registers the environments)
 from dmp_pipeline.control import AdaptiveNeuralController, NetworkConfig  # noqa: E402
-from envs.robot import ARM_JOINTS  # noqa: E402
+from envs.robot import (
+    ARM_JOINTS,  # noqa: E402
+    baxter_controller,  # noqa: E402
+)
 
 
 class PlainReference:
@@ -166,7 +169,7 @@ def record(duration: float, seed: int) -> dict:
     env = gym.make("envs:BaxterTrack-v0", duration=duration)
     obs, _ = env.reset(seed=seed)
     unwrapped = env.unwrapped
-    ctrl = AdaptiveNeuralController.for_baxter(dt=unwrapped.control_dt,
+    ctrl = baxter_controller(dt=unwrapped.control_dt,
                                                torque_limits=np.asarray(env.action_space.high))
     observations, torques = [], []
     gc.disable()
@@ -198,7 +201,7 @@ def record(duration: float, seed: int) -> dict:
 
 def time_ours(observations: list, repeats: int, **kwargs) -> tuple[float, float, float, np.ndarray, np.ndarray]:
     """(best s/step, median s/step, flush s/step of the best pass, torques, compensation) of ours."""
-    ctrl = AdaptiveNeuralController.for_baxter(dt=0.001, **kwargs)
+    ctrl = baxter_controller(dt=0.001, **kwargs)
     networks = ctrl.networks
     flush, flush_time = networks.flush, [0.0]
 
@@ -232,7 +235,7 @@ def time_ours(observations: list, repeats: int, **kwargs) -> tuple[float, float,
 
 
 def time_reference(observations: list) -> tuple[float, np.ndarray, np.ndarray]:
-    ref = PlainReference(AdaptiveNeuralController.for_baxter(dt=0.001))
+    ref = PlainReference(baxter_controller(dt=0.001))
     torques = np.empty((len(observations), 7))
     comps = np.empty_like(torques)
     gc.disable()
@@ -257,7 +260,7 @@ def _four_products(V0, V1, V2, V3, P, y0, y1, y2, y3, transposed):
 def time_gemv_floor(repeats: int, dtype: str) -> float:
     """The four activation-times-weights products alone (every weight read once), s per step:
     BLAS gemv called from numba on our storage (the 7-wide r blocks transposed)."""
-    ctrl = AdaptiveNeuralController.for_baxter(dt=0.001, network=NetworkConfig(weight_dtype=dtype))
+    ctrl = baxter_controller(dt=0.001, network=NetworkConfig(weight_dtype=dtype))
     nets = ctrl.networks
     rng = np.random.default_rng(0)
     V = [rng.standard_normal(v.shape).astype(v.dtype) for v in nets._Vstore]      # C-ordered, as stored
@@ -278,9 +281,9 @@ COMPILE_SCRIPT = """
 import time
 start = time.perf_counter()
 import numpy as np
-from dmp_pipeline.control import AdaptiveNeuralController
+from envs.robot import baxter_controller
 imported = time.perf_counter()
-ctrl = AdaptiveNeuralController.for_baxter(dt=0.001)
+ctrl = baxter_controller(dt=0.001)
 built = time.perf_counter()
 zero = np.zeros(7)
 for k in range(40):                              # includes a flush
@@ -399,7 +402,8 @@ def main() -> None:
         compile_times = time_compile()
         print("JIT (fresh interpreter; numba cache empty, then filled): import of dmp_pipeline.control "
               f"{compile_times['cold_import_s']:.2f} / {compile_times['warm_import_s']:.2f} s, "
-              f"for_baxter() {compile_times['cold_construct_s']:.2f} / {compile_times['warm_construct_s']:.2f} s, "
+              f"baxter_controller() {compile_times['cold_construct_s']:.2f} / "
+              f"{compile_times['warm_construct_s']:.2f} s, "
               f"first 40 steps {compile_times['cold_steps_s']:.2f} / {compile_times['warm_steps_s']:.2f} s")
     load_end = os.getloadavg()
     print(f"load average at start {load_start[0]:.2f}, at end {load_end[0]:.2f} ({os.cpu_count()} CPUs)")

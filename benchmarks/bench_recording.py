@@ -24,7 +24,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from cli.recording import RunRecording  # noqa: E402
 from cli.stages import robot_model  # noqa: E402
-from dmp_pipeline.control import evaluate_tracking  # noqa: E402
+from envs.evaluate import evaluate_tracking  # noqa: E402
 
 
 def main() -> None:
@@ -36,7 +36,7 @@ def main() -> None:
           f"load average {os.getloadavg()[0]:.2f}")
     start = time.perf_counter()
     series = evaluate_tracking("BaxterTrack-v0", "rbfnn", duration=duration, env_options={"payload_mass": 0.94},
-                               scene_every=0.05)
+                               scene_every=0.05).to_dict()
     episode = time.perf_counter() - start
     model = robot_model("BaxterTrack-v0")
     with tempfile.TemporaryDirectory() as tmp:

@@ -16,7 +16,7 @@ A run directory (``baxter-lfd run``) holds::
         report/*.png             figures (``baxter-lfd report``)
 
 Every file is written to a temporary name in the destination directory and renamed into
-place (:func:`dmp_pipeline._npz.atomic_output`, with the usual mode ``0o666 & ~umask``), so an
+place (:func:`dmp_pipeline.atomic.atomic_output`, with the usual mode ``0o666 & ~umask``), so an
 interrupted command never leaves a half-written file a later command would accept.
 ``manifest.json`` is written first with ``"status": "running"`` and rewritten with
 ``"complete"`` (or ``"failed"``) at the end; ``baxter-lfd report`` refuses a run that is not
@@ -30,11 +30,15 @@ import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from dmp_pipeline._npz import atomic_output, load_npz_checked, save_npz_atomic
+from dmp_pipeline.atomic import atomic_output
+from dmp_pipeline.npz_format import load_npz_checked, save_npz_atomic
+
+if TYPE_CHECKING:
+    from envs.evaluate import TrackingResult
 
 MANIFEST = "manifest.json"
 METRICS = "metrics.json"
@@ -49,12 +53,10 @@ RUN_FORMAT = "baxter-lfd/run"
 TRACKING_FORMAT = "baxter-lfd/tracking"
 TRACKING_VERSION = 1
 
-#: Time series of :func:`dmp_pipeline.control.evaluate_tracking` kept in a tracking file
-#: (see its docstring for units and shapes).
+#: Time series kept in a tracking file (:data:`envs.evaluate.SERIES_KEYS`; see
+#: :meth:`envs.evaluate.TrackingResult.series` for units and shapes).
 SERIES_KEYS = ("t", "q", "q_ref", "error", "delta", "tau", "compensation", "w_g_column_norms",
                "tool_pos", "scene_t", "body_pos", "body_quat")
-#: Task info entries that are arrays (kept in the tracking file, not in metrics.json).
-TASK_ARRAYS = ("ink",)
 
 
 def to_jsonable(value: Any) -> Any:
@@ -80,7 +82,7 @@ def to_jsonable(value: Any) -> Any:
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` through a temporary file and a rename
-    (:func:`dmp_pipeline._npz.atomic_output`: mode ``0o666 & ~umask``, nothing left behind on
+    (:func:`dmp_pipeline.atomic.atomic_output`: mode ``0o666 & ~umask``, nothing left behind on
     an error, ``InvalidInputError`` naming ``path`` if it cannot be written)."""
     data = text.encode("utf-8")
     with atomic_output(path) as handle:
@@ -92,30 +94,38 @@ def write_json_atomic(path: str | os.PathLike, value: Any) -> None:
     write_text_atomic(path, json.dumps(to_jsonable(value), indent=2, allow_nan=False) + "\n")
 
 
-def tracking_summary(metrics: Mapping[str, Any]) -> dict[str, Any]:
-    """The numbers of an :func:`~dmp_pipeline.control.evaluate_tracking` result for metrics.json:
-    scalars and per-joint arrays, the task's scalar info; no time series."""
-    summary = {key: value for key, value in metrics.items()
-               if key not in SERIES_KEYS and key != "task_info"}
-    task = {key: value for key, value in metrics.get("task_info", {}).items() if key not in TASK_ARRAYS}
-    summary["task"] = task
+def _split_task(task: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """A task outcome's scalars (for JSON) and its arrays of variable length (e.g. the ink trace)."""
+    scalars, arrays = {}, {}
+    for key, value in task.items():
+        if isinstance(value, np.ndarray) and value.ndim >= 2:
+            arrays[key] = value
+        else:
+            scalars[key] = value
+    return scalars, arrays
+
+
+def tracking_summary(result: TrackingResult) -> dict[str, Any]:
+    """The numbers of a :class:`~envs.evaluate.TrackingResult` for metrics.json: identity,
+    metrics (scalars and per-joint arrays) and the task's scalar outcome under ``task``."""
+    summary = dict(result.summary())
+    summary["task"] = _split_task(result.task)[0]
     return to_jsonable(summary)
 
 
-def save_tracking(path: str | os.PathLike, metrics: Mapping[str, Any]) -> None:
-    """Write the time series of one closed-loop run (and the task's array info, e.g. the ink
+def save_tracking(path: str | os.PathLike, result: TrackingResult) -> None:
+    """Write the time series of one closed-loop run (and the task's array outcome, e.g. the ink
     trace ``ink`` (n, 2) m) to ``path`` (format ``baxter-lfd/tracking``), atomically.
 
-    Also stored: ``controller``, ``env_id`` (strings), ``payload_mass`` (kg), ``band`` (rad)."""
-    arrays: dict[str, Any] = {key: np.asarray(metrics[key], dtype=float) for key in SERIES_KEYS if key in metrics}
-    task = metrics.get("task_info", {})
-    for key in TASK_ARRAYS:
-        if key in task:
-            arrays[key] = np.asarray(task[key], dtype=float)
-    arrays["controller"] = np.array(str(metrics.get("controller", "")))
-    arrays["env_id"] = np.array(str(metrics.get("env_id", "")))
-    arrays["payload_mass"] = np.array(float(metrics.get("payload_mass", float("nan"))))
-    arrays["band"] = np.array(float(metrics.get("band", float("nan"))))
+    Also stored: ``controller``, ``env_id`` (strings), ``adaptive`` (bool), ``payload_mass``
+    (kg), ``band`` (rad)."""
+    arrays: dict[str, Any] = {key: np.asarray(value, dtype=float) for key, value in result.series().items()}
+    arrays.update({key: np.asarray(value, dtype=float) for key, value in _split_task(result.task)[1].items()})
+    arrays["controller"] = np.array(result.controller)
+    arrays["env_id"] = np.array(result.env_id)
+    arrays["adaptive"] = np.array(bool(result.adaptive))
+    arrays["payload_mass"] = np.array(float(result.payload_mass))
+    arrays["band"] = np.array(float(result.metrics.band))
     save_npz_atomic(path, TRACKING_FORMAT, TRACKING_VERSION, arrays)
 
 
@@ -130,6 +140,8 @@ def load_tracking(path: str | os.PathLike) -> dict[str, Any]:
             out[key] = str(value)
         elif value.shape == () and key in ("payload_mass", "band"):
             out[key] = float(value)
+        elif value.shape == () and key == "adaptive":
+            out[key] = bool(value)
         else:
             out[key] = value
     return out

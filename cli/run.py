@@ -21,16 +21,13 @@ from typing import Any
 
 import numpy as np
 
+from dmp_pipeline.errors import InvalidInputError
+
 from . import artifacts, stages
 from .progress import Reporter, Silent
 
 #: Distributions whose versions the manifest records.
 PACKAGES = ("baxter-lfd", "numpy", "scipy", "mujoco", "gymnasium", "numba", "click", "rerun-sdk")
-#: Ink length, as a share of the target sinusoid's length, needed for ``ink_error_below_demos``
-#: to count (the check compares distances to the curve; a short stroke near it is no drawing).
-#: The reproductions measured draw 0.245 m of ink along the 0.239 m curve; 0.9 leaves room for a
-#: stroke that starts or ends a little inside the curve's ends.
-MIN_INK_LENGTH = 0.9
 #: Scene samples of a closed-loop run are recorded every this many s (the rerun 3-D view):
 #: 20 Hz plays back smoothly, and a 20 s run's 400 samples keep logging at about 1.5 % of the
 #: run (benchmarks/bench_recording.py).
@@ -81,43 +78,25 @@ def new_run_dir(runs_dir: str | os.PathLike, name: str, now: dt.datetime | None 
             suffix += 1
 
 
-def target_length() -> float:
-    """Length (m) of the drawing task's target sinusoid on the paper."""
-    from envs.tasks.draw import target_curve
-
-    return float(np.linalg.norm(np.diff(target_curve(), axis=0), axis=1).sum())
-
-
-def evaluate_checks(case: Mapping[str, Any], metrics: Mapping[str, Any],
+def evaluate_checks(case: Mapping[str, Any], result: Any,
                     demo_stats: Mapping[str, float] | None) -> list[dict[str, Any]]:
-    """The case's ``expect`` checks against its metrics: ``[{case, check, value, threshold, passed}]``."""
+    """The case's ``expect`` checks against its :class:`~envs.evaluate.TrackingResult`:
+    ``[{case, check, value, threshold, passed, note}]``. ``within_band`` is a tracking check;
+    the others are the task's own (:meth:`envs.tasks.base.Task.check`). A run whose
+    simulation became unstable fails every check."""
     out = []
-    task = metrics["task_info"]
+    metrics = result.metrics
     for name, wanted in case["expect"].items():
-        note = ""
-        if name == "poured_min":
-            value = float(task.get("poured", float("nan")))
-            threshold, passed = wanted, value >= wanted
-        elif name == "within_band":
-            value = float(np.max(metrics["max_abs_error_after_transient"]))
-            threshold = float(metrics["band"])
-            passed = bool(metrics["within_band_after_transient"]) == wanted and np.isfinite(value)
-            if not np.isfinite(value):
-                note = "not measured: the episode ended within the first 4 s"
-        elif name in ("ink_error_below_demos", "smoother_than_demos"):
-            key, demo_key = (("ink_error", "demo_ink_error") if name == "ink_error_below_demos"
-                             else ("drawn_jerk", "demo_jerk"))
-            value = float(task.get(key, float("nan")))
-            threshold = float(demo_stats[demo_key]) if demo_stats else float("nan")
-            achieved = value < threshold
-            if name == "ink_error_below_demos":       # a short stroke near the curve is not a drawing
-                length, needed = float(task.get("ink_length", 0.0)), MIN_INK_LENGTH * target_length()
-                if length < needed:
-                    achieved = False
-                    note = f"ink only {1e3 * length:.0f} mm long, the curve needs {1e3 * needed:.0f} mm"
-            passed = bool(achieved) == wanted
-        else:  # pragma: no cover - the scenario schema allows no other checks
-            raise KeyError(name)
+        if name == "within_band":
+            value = float(np.max(metrics.max_abs_error_after_transient))
+            threshold = float(metrics.band)
+            passed = bool(metrics.within_band_after_transient) == wanted and np.isfinite(value) and metrics.stable
+            note = ("" if np.isfinite(value) else "not measured: the episode ended within the first 4 s")
+            if not metrics.stable:
+                note = result.log.unstable
+        else:
+            check = result.check(name, wanted, demo_stats)
+            value, threshold, passed, note = check.value, check.threshold, check.passed, check.note
         out.append({"case": case["name"], "check": name, "value": value, "threshold": threshold,
                     "passed": bool(passed), "note": note})
     return out
@@ -141,7 +120,7 @@ def preflight(scenario: Mapping[str, Any], source: str) -> None:
                 options["payload_mass"] = case["payload"]
             try:
                 env.reset(seed=0, options=options)
-            except ValueError as exc:
+            except InvalidInputError as exc:
                 raise ScenarioError(f"{source}: cases[{index}].env_options: {exc}") from None
     finally:
         for env in made.values():
@@ -153,7 +132,7 @@ def _in_stage(key: str, call: Any, *args: Any, **kwargs: Any) -> Any:
     (``key`` is e.g. ``"s.toml: retarget[0]"``)."""
     try:
         return call(*args, **kwargs)
-    except ValueError as exc:                    # InvalidInputError, envs' OptionError, IK input errors
+    except InvalidInputError as exc:             # every input error (envs' option and IK errors included)
         raise stages.StageError(f"{key}: {exc}") from None
 
 
@@ -223,7 +202,8 @@ def run_scenario(scenario: Mapping[str, Any], runs_dir: str | os.PathLike = "run
             _run(scenario, directory, manifest, metrics, recording, reporter, scenario_file)
             recording.log_text("summary", format_summary(metrics))
             recording.send_blueprint()
-        metrics["passed"] = all(check["passed"] for check in metrics["checks"])
+        metrics["passed"] = (all(check["passed"] for check in metrics["checks"])
+                             and not any(case.get("unstable") for case in metrics["cases"].values()))
         artifacts.write_json_atomic(directory / artifacts.METRICS, metrics)
         manifest.add("metrics", None, artifacts.METRICS)
         manifest.finish("complete", passed=metrics["passed"])
@@ -250,8 +230,8 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
                               shape=capture["shape"], progress=update)
         demos.save(directory / artifacts.DEMOS)
         manifest.add("demos", None, artifacts.DEMOS)
-        space = stages.space_of(demos.names)
-        recording.log_demos(demos, space=space)
+        space = demos.space
+        recording.log_demos(demos)
         if space == "task" and scenario["task"] == "draw":
             demo_stats = stages.demo_draw_statistics(demos)
         metrics["demos"] = {"n_demos": demos.n_demos, "names": list(demos.names),
@@ -279,7 +259,7 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
             reference = _in_stage(f"{where}{key}", stages.retarget, model, **kwargs)
             references[name] = reference
             _save_reference(directory, manifest, name, reference, space)
-            recording.log_trajectory(name, reference.motion, space=space)
+            recording.log_trajectory(name, reference.motion)
             metrics["trajectories"][name] = {"start": reference.start, "goal": reference.goal,
                                              "duration": reference.motion.duration}
 
@@ -296,10 +276,10 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
         relpath = f"{artifacts.TRACKING}/{case['name']}.npz"
         artifacts.save_tracking(directory / relpath, result)
         manifest.add("tracking", case["name"], relpath)
-        recording.log_tracking(case["name"], result)
-        recording.log_scene(case["name"], stages.robot_model(case["env"]), result)
+        recording.log_tracking(case["name"], result.to_dict())
+        recording.log_scene(case["name"], stages.robot_model(case["env"]), result.to_dict())
         metrics["cases"][case["name"]] = {**artifacts.tracking_summary(result),
-                                          "trajectory": case["trajectory"]}
+                                          "trajectory": case["trajectory"], "task_summary": result.task_summary}
         metrics["checks"] += evaluate_checks(case, result, demo_stats)
 
 
@@ -335,13 +315,7 @@ def summary_rows(metrics: Mapping[str, Any]) -> list[list[str]]:
     rows = [["case", "controller", "max|e| after 4 s (mrad)", "RMS (mrad)", "violations (steps)", "clipped",
              "task", "checks"]]
     for name, case in metrics["cases"].items():
-        task = case.get("task", {})
-        if "poured" in task:
-            task_text = f"poured {100 * task['poured']:.0f}%"
-        elif task.get("ink_error") is not None:
-            task_text = f"ink {1e3 * task['ink_error']:.2f} mm, {_percent(task.get('ink_coverage', 0))} covered"
-        else:
-            task_text = "-"
+        task_text = case.get("task_summary", "-")
         checks = [c for c in metrics["checks"] if c["case"] == name]
         check_text = ("pass" if all(c["passed"] for c in checks) else "FAIL") if checks else "-"
         after = [np.nan if v is None else v for v in case["max_abs_error_after_transient"]]

@@ -7,7 +7,7 @@ layers over these; each stage is usable from Python too::
     demos = stages.capture("pour", n_demos=5, seed=0)
     model, summary = stages.fit(demos)
     reference = stages.retarget(model, goal_cup=(0.779, 0.019, -0.22))
-    metrics = stages.track(reference.joint, "BaxterPour-v0", env_options={"cup_pos": [0.779, 0.019, -0.22]})
+    result = stages.track(reference.joint, "BaxterPour-v0", env_options={"cup_pos": [0.779, 0.019, -0.22]})
 
 Spaces: pouring demonstrations are joint angles (7 DOF, rad); drawing demonstrations are
 tool-point positions (3 DOF named x, y, z, m, base frame), as the paper models the drawing
@@ -21,14 +21,16 @@ import functools
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from dmp_pipeline import GMMDMP, LWRDMP, DemoSet, Trajectory
-from dmp_pipeline.demos import TASK_SPACE_NAMES
 from dmp_pipeline.errors import InvalidInputError
 from dmp_pipeline.models import DMPModel
+
+if TYPE_CHECKING:
+    from envs.evaluate import TrackingResult
 
 #: Sample interval of generated trajectories (s): the environments' 1 kHz control step.
 TRAJECTORY_DT = 0.001
@@ -44,16 +46,6 @@ OWN_REFERENCE_DURATION = 20.0
 
 class StageError(InvalidInputError):
     """A stage cannot run with the given inputs (the message says why)."""
-
-
-def is_task_space(names: Sequence[str]) -> bool:
-    """Whether DOF names are a tool-point path (x, y, z)."""
-    return tuple(names) == TASK_SPACE_NAMES
-
-
-def space_of(names: Sequence[str]) -> str:
-    """``"task"`` for a tool-point path (x, y, z, m), else ``"joint"`` (rad)."""
-    return "task" if is_task_space(names) else "joint"
 
 
 # ----------------------------------------------------------------------------- capture
@@ -78,7 +70,11 @@ def capture(task: str, n_demos: int | None = 5, seed: int = 0, *, source: str = 
     if source == "csv":
         if not files:
             raise StageError("capture from CSV needs at least one file")
-        return DemoSet.from_csv(list(files), arm=arm)
+        if arm not in ("left", "right"):
+            raise StageError(f"arm must be 'left' or 'right', got {arm!r}")
+        from envs.robot import ARM_JOINT_SHORT_NAMES
+
+        return DemoSet.from_csv(list(files), [f"{arm}_{joint}" for joint in ARM_JOINT_SHORT_NAMES])
     if source == "lasa":
         if task != "draw":
             raise StageError("LASA handwriting gives drawing demonstrations (x, y, z on the paper): "
@@ -96,7 +92,7 @@ def capture(task: str, n_demos: int | None = 5, seed: int = 0, *, source: str = 
 
 
 def _lasa(shape: str, n_demos: int | None) -> DemoSet:
-    from dmp_pipeline.demos import lasa_shape_names
+    from dmp_pipeline.readers import lasa_shape_names
     from envs.demos_draw import lasa_draw_demonstrations
 
     names = sorted(lasa_shape_names())
@@ -141,10 +137,10 @@ def fit(demos: DemoSet, method: str = "gmm", *, max_components: int = 10, n_comp
     ``units`` and the hyper-parameters."""
     model = make_model(method, max_components=max_components, n_components=n_components, n_init=n_init,
                        n_basis=n_basis, seed=seed).fit(demos, progress=progress)
-    task = is_task_space(demos.names)
+    task = demos.space == "task"
     summary: dict[str, Any] = {
         "method": method, "names": list(demos.names), "units": "m" if task else "rad",
-        "space": space_of(demos.names), "n_demos": demos.n_demos,
+        "space": demos.space, "n_demos": demos.n_demos,
         "n_components": ([int(k) for k in np.atleast_1d(model.n_components_)] if method == "gmm" else None),
         "fit_error": reproduction_errors(model, demos).tolist(),
         "params": {k: v for k, v in model.get_params().items() if isinstance(v, (int, float, str, type(None)))},
@@ -264,11 +260,11 @@ def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Seq
     limits; the duration must be at least :data:`MIN_DURATION`.
     """
     n = model.n_dof_
-    task = is_task_space(model.names_)
+    task = model.space_ == "task"
     if any(str(name).startswith("right_") for name in model.names_):
         raise StageError("the model is of Baxter's right arm; the simulated Baxter has the left arm only "
                          "(capture with --arm left)")
-    if not task and n != 7:
+    if n != (3 if task else 7):
         raise StageError(f"a joint reference needs a 7-joint or a task-space (x, y, z) model, got {n} DOF "
                          f"({', '.join(model.names_)})")
     given = [name for name, value in (("goal", goal), ("goal-xyz", goal_xyz), ("goal-cup", goal_cup))
@@ -317,18 +313,17 @@ def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Seq
 def track(trajectory: Trajectory | None, env_id: str, *, controller: str = "rbfnn", payload: float | None = None,
           env_options: Mapping[str, Any] | None = None, duration: float | None = None, seed: int = 0,
           scene_every: float | None = 0.05,
-          progress: Callable[[int, int], None] | None = None) -> dict[str, Any]:
+          progress: Callable[[int, int], None] | None = None) -> TrackingResult:
     """Execute a joint reference with a controller in an environment and measure it.
 
     ``trajectory`` None tracks the environment's own reference (e.g. the circle) for
     ``duration`` s (default 20). Otherwise the episode runs until the environment ends it
     (the reference plus the task's settle time) unless ``duration`` is shorter. Returns
-    :func:`dmp_pipeline.control.evaluate_tracking`'s metrics (with ``task_info``, the task's
-    own end-of-episode numbers: poured share, ink error) plus, for drawing runs,
-    ``drawn_jerk`` (mean squared jerk of the tool's x-y path, m^2/s^6).
+    :func:`envs.evaluate.evaluate_tracking`'s :class:`~envs.evaluate.TrackingResult` (with the
+    task's own outcome: poured share, ink error, drawn jerk).
     """
     import envs
-    from dmp_pipeline.control import evaluate_tracking
+    from envs.evaluate import evaluate_tracking
 
     env_id = env_id.removeprefix("envs:")
     if env_id not in envs.ENVIRONMENTS:
@@ -348,14 +343,8 @@ def track(trajectory: Trajectory | None, env_id: str, *, controller: str = "rbfn
         duration = limit if duration is None else min(float(duration), limit)
     elif duration is None:
         duration = OWN_REFERENCE_DURATION
-    metrics = evaluate_tracking(env_id, "rbfnn" if controller is None else controller, duration=duration,
-                                seed=seed, env_options=options, scene_every=scene_every, progress=progress)
-    if "ink" in metrics["task_info"]:
-        from envs.tasks.draw import mean_squared_jerk
-
-        t, tool = np.asarray(metrics["t"]), np.asarray(metrics["tool_pos"])
-        metrics["task_info"]["drawn_jerk"] = mean_squared_jerk(t, tool[:, :2]) if len(t) > 10 else float("nan")
-    return metrics
+    return evaluate_tracking(env_id, "rbfnn" if controller is None else controller, duration=duration,
+                             seed=seed, env_options=options, scene_every=scene_every, progress=progress)
 
 
 def demo_draw_statistics(demos: DemoSet) -> dict[str, float]:

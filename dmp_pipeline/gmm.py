@@ -23,11 +23,12 @@ Numerical choices (the paper is silent on them):
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InvalidInputError
+from .errors import ConvergenceWarning, InvalidInputError
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
 _EPS = 10.0 * np.finfo(float).eps
@@ -241,6 +242,9 @@ def em(X: np.ndarray, weights: np.ndarray, means: np.ndarray, covariances: np.nd
                                        - floor, 0.0))
             covariances[shrink, 0, 1] = covariances[shrink, 1, 0] = (
                 np.sign(covariances[shrink, 0, 1]) * limit)
+    if not converged:
+        warnings.warn(f"EM did not converge in max_iter={max_iter} iterations ({weights.size} components, "
+                      f"{n} samples): raise max_iter or tol", ConvergenceWarning, stacklevel=2)
     # report the float64 log-likelihood of the returned parameters
     total = log_likelihood(X, weights, means, covariances)
     return GaussianMixture2D(weights, means, covariances, total, n_iter, converged)

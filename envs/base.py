@@ -45,14 +45,19 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from .reference import JointReference, ReferenceError
+from dmp_pipeline.errors import InvalidInputError
+
+from .reference import JointReference, ReferenceInputError
 from .robot import BaxterConfig, BaxterPhysics, build_spec, compile_model
 from .tasks.base import Task
 
 COMMON_OPTIONS = ("reference", "payload_mass", "initial_qpos")
+#: MuJoCo's warnings of a blown-up simulation (it then resets the state by itself).
+_INSTABILITY = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                      mujoco.mjtWarning.mjWARN_BADQACC))
 
 
-class OptionError(ValueError):
+class OptionError(InvalidInputError):
     """A bad ``reset(options=...)`` entry; the message names the key."""
 
 
@@ -136,6 +141,10 @@ class BaxterEnv(gym.Env):
         self._step = 0
         self._n_steps = 0
         self._renderer: mujoco.Renderer | None = None
+        self._warnings = [self.data.warning[index] for index in _INSTABILITY]
+        self._unstable_count = 0
+        #: Why this episode's simulation became unstable (None while it is sound).
+        self.unstable_: str | None = None
 
     # ------------------------------------------------------------------ episode
     def reset(self, *, seed: int | None = None,
@@ -157,7 +166,7 @@ class BaxterEnv(gym.Env):
             trajectory = JointReference.parse_option(options.get("reference", self._default_reference))
             self.reference = JointReference.from_trajectory(
                 trajectory, self.control_dt, trajectory.duration + self.task.settle_time, 7)
-        except ReferenceError as exc:
+        except ReferenceInputError as exc:
             raise OptionError(f"option 'reference': {exc}") from None
         if "initial_qpos" in options:
             qpos = _vector("initial_qpos", options["initial_qpos"], 7)
@@ -176,6 +185,8 @@ class BaxterEnv(gym.Env):
         self.task.initialize_episode(self.physics, self.np_random, options)
         mujoco.mj_forward(self.model, self.data)
         self._step = 0
+        self._unstable_count = self._instability_count()
+        self.unstable_ = None
         return self._observation(), self.task.info(self.physics)
 
     def step(self, action: np.ndarray) -> tuple[dict, float, bool, bool, dict]:
@@ -198,6 +209,13 @@ class BaxterEnv(gym.Env):
         reward, info = task.reward(self.physics)
         terminated = task.terminated(self.physics)
         truncated = self._step >= self._n_steps
+        if self._instability_count() != self._unstable_count:
+            # MuJoCo found NaN, inf or huge positions, velocities or accelerations and reset the
+            # state by itself: the episode is void
+            self.unstable_ = (f"the simulation became unstable at t = {self.time:.3f} s (MuJoCo: NaN, inf or "
+                              f"huge state); no result of this episode is valid")
+            terminated = True
+            info = {**info, "unstable": self.unstable_}
         if truncated or terminated:
             info = {**info, **self.task.info(self.physics)}
         return self._observation(), reward, terminated, truncated, info
@@ -224,6 +242,33 @@ class BaxterEnv(gym.Env):
     def time(self) -> float:
         """Time since reset in s."""
         return self._step * self.control_dt
+
+    def _instability_count(self) -> int:
+        warnings = self._warnings
+        return warnings[0].number + warnings[1].number + warnings[2].number
+
+    @property
+    def episode_steps(self) -> int:
+        """Control steps of this episode (the reference plus the task's settle time); 0 before reset."""
+        return int(self._n_steps)
+
+    # ------------------------------------------------------------------ measurements (episode runners)
+    def record_sample(self) -> dict[str, np.ndarray]:
+        """Series an episode runner records with the joint data: ``tool_pos`` (3,) m, base frame."""
+        return {"tool_pos": self.physics.tool_position()}
+
+    def scene_sample(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every body's position (nbody, 3) m and orientation (nbody, 4) w x y z, for a 3-D replay."""
+        return self.data.xpos.copy(), self.data.xquat.copy()
+
+    def motor_saturated(self) -> np.ndarray:
+        """Per joint (7,) bool: the simulated motor (command plus built-in gravity compensation)
+        is at its effort limit after the last step."""
+        return np.abs(self.data.qfrc_actuator[self._dof_adr]) >= self._high * (1 - 1e-9)
+
+    def episode_outcome(self, log: Any) -> dict[str, Any]:
+        """The task's outcome of an episode just run (:meth:`envs.tasks.base.Task.outcome`)."""
+        return self.task.outcome(self.physics, log)
 
     # ------------------------------------------------------------------ rendering
     def render(self) -> np.ndarray | None:

@@ -15,9 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from dmp_pipeline import Trajectory
+from dmp_pipeline.errors import InvalidInputError
 
 
-class ReferenceError(ValueError):
+class ReferenceInputError(InvalidInputError):
     """A reference trajectory that cannot be used (shape, DOF count, NaN, times)."""
 
 
@@ -64,7 +65,7 @@ class JointReference:
         velocity and acceleration are zero.
         """
         if trajectory.n_dof != n_joints:
-            raise ReferenceError(
+            raise ReferenceInputError(
                 f"reference has {trajectory.n_dof} joints, the environment needs {n_joints}")
         n_steps = int(round(duration / control_dt))
         grid = np.arange(n_steps + 1) * control_dt
@@ -91,14 +92,14 @@ class JointReference:
         if isinstance(value, dict):
             missing = [k for k in ("t", "q", "qd", "qdd") if k not in value]
             if missing:
-                raise ReferenceError(f"reference dict lacks {', '.join(missing)}")
+                raise ReferenceInputError(f"reference dict lacks {', '.join(missing)}")
             parts = (value["t"], value["q"], value["qd"], value["qdd"])
         elif isinstance(value, (tuple, list)) and len(value) == 4:
             parts = tuple(value)
         else:
-            raise ReferenceError(
+            raise ReferenceInputError(
                 "reference must be a Trajectory, a dict with t, q, qd, qdd, or a tuple (t, q, qd, qdd)")
         try:
             return Trajectory(*(np.asarray(p, dtype=float) for p in parts))
         except (TypeError, ValueError) as exc:
-            raise ReferenceError(f"invalid reference: {exc}") from None
+            raise ReferenceInputError(f"invalid reference: {exc}") from None

@@ -91,16 +91,19 @@ def write_recorder_csv(tmp_path):
 
 def build_small_run_dir(directory: Path) -> Path:
     """A small but real run directory (the layout of :mod:`cli.artifacts`), made with the
-    library directly: 3 synthetic 7-DOF demos, a GMM-DMP, its reproduction and a retargeted
-    rollout, and two 1.2 s closed-loop runs on ``BaxterTrack-v0`` (rbfnn and no-nn) with
-    scene samples every 50 ms. Task ``circle``."""
+    library directly: 3 synthetic 7-DOF demos (named like Baxter's left-arm joints), a GMM-DMP,
+    its reproduction and a retargeted rollout, and two 1.2 s closed-loop runs on
+    ``BaxterTrack-v0`` (rbfnn and no-nn) with scene samples every 50 ms. Task ``circle``."""
     from cli import artifacts
-    from dmp_pipeline.control import evaluate_tracking
+    from envs.evaluate import evaluate_tracking
 
     directory.mkdir(parents=True, exist_ok=True)
     (directory / artifacts.TRAJECTORIES).mkdir(exist_ok=True)
     (directory / artifacts.TRACKING).mkdir(exist_ok=True)
-    demos = synthetic_demos(3, 7, 200, seed=2)
+    from envs.robot import JOINT_NAMES
+
+    synthetic = synthetic_demos(3, 7, 200, seed=2)
+    demos = DemoSet(synthetic.times, synthetic.positions, names=JOINT_NAMES)
     demos.save(directory / artifacts.DEMOS)
     model = GMMDMP(max_components=4).fit(demos)
     model.save(directory / artifacts.MODEL)

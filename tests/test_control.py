@@ -15,13 +15,11 @@ import pytest
 
 from dmp_pipeline.control import (
     AdaptiveNeuralController,
-    ComputedTorqueController,
     ControlInputError,
     ControllerGains,
     Envelope,
     InitialErrorError,
     NetworkConfig,
-    evaluate_tracking,
 )
 from dmp_pipeline.control.controller import MESSAGES
 from dmp_pipeline.control.rbf import (
@@ -44,6 +42,8 @@ from dmp_pipeline.control.transform import (
     transform_l_derivative,
 )
 from dmp_pipeline.errors import InvalidInputError
+from envs.evaluate import evaluate_tracking
+from envs.robot import baxter_computed_torque, baxter_controller
 
 # ------------------------------------------------------------------------------------------
 # Error transformation, eqs. (30)-(35)
@@ -116,7 +116,7 @@ def test_separable_activations_equal_eq_28_by_distances():
 
 
 def test_paper_network_sizes_for_baxter():
-    ctrl = AdaptiveNeuralController.for_baxter(dt=0.001)
+    ctrl = baxter_controller(dt=0.001)
     shapes = ctrl.networks.shapes()
     assert shapes == {"M": (2187, 7, 7), "C": (4374, 7, 7), "G": (2187, 1, 7), "r": (8748, 1, 7)}
     assert ctrl.n_weights == 398_034
@@ -353,7 +353,7 @@ def test_reference_of_the_wrong_dimension_raises():
         ctrl.step(_obs(q_ref=np.zeros(3)))
     with pytest.raises(ControlInputError, match="lacks 'qdd_ref'"):
         ctrl.step({k: v for k, v in _obs().items() if k != "qdd_ref"})
-    baxter = AdaptiveNeuralController.for_baxter(dt=0.001)
+    baxter = baxter_controller(dt=0.001)
     with pytest.raises(ValueError, match=r"'qpos' must have shape \(7,\)"):
         baxter.step(_obs(2))
 
@@ -421,7 +421,7 @@ def test_compiled_controller_equals_the_plain_one_on_baxter_with_clipping_and_vi
     observations = _baxter_observations(150, seed=1, jumps={60: 0.5, 61: 0.4, 100: -0.6})
     torques, counts = {}, {}
     for implementation in ("fast", "plain"):
-        ctrl = AdaptiveNeuralController.for_baxter(torque_limits=np.full(7, 4.0), implementation=implementation,
+        ctrl = baxter_controller(torque_limits=np.full(7, 4.0), implementation=implementation,
                                                    network=NetworkConfig(weight_dtype="float64"))
         torques[implementation] = np.array([ctrl.step(obs) for obs in observations])
         counts[implementation] = (ctrl.n_steps_, ctrl.n_violations_, ctrl.n_clipped_, ctrl.n_held_,
@@ -435,7 +435,7 @@ def test_float32_controller_is_bit_identical_run_to_run():
     observations = _baxter_observations(100, seed=2)                # 3 flushes
     runs = []
     for _ in range(2):
-        ctrl = AdaptiveNeuralController.for_baxter()
+        ctrl = baxter_controller()
         runs.append(np.array([ctrl.step(obs) for obs in observations]))
         ctrl.reset()
         runs.append(np.array([ctrl.step(obs) for obs in observations]))
@@ -445,8 +445,8 @@ def test_float32_controller_is_bit_identical_run_to_run():
 
 def test_other_observation_types_take_the_checked_path_with_the_same_result():
     observations = _baxter_observations(40, seed=3)
-    reference = AdaptiveNeuralController.for_baxter()
-    converted = AdaptiveNeuralController.for_baxter()
+    reference = baxter_controller()
+    converted = baxter_controller()
     for k, obs in enumerate(observations):
         expected = reference.step(obs)
         if k % 3 == 0:
@@ -464,7 +464,7 @@ def test_other_observation_types_take_the_checked_path_with_the_same_result():
 @pytest.mark.parametrize("key", ["qpos", "qvel", "q_ref", "qd_ref", "qdd_ref", "time"])
 def test_bad_observation_after_the_first_step_raises_and_changes_nothing(key):
     observations = _baxter_observations(6, seed=4)
-    reference, ctrl = AdaptiveNeuralController.for_baxter(), AdaptiveNeuralController.for_baxter()
+    reference, ctrl = baxter_controller(), baxter_controller()
     for obs in observations[:3]:
         reference.step(obs)
         ctrl.step(obs)
@@ -513,7 +513,7 @@ def test_bad_configuration_is_rejected():
         AdaptiveNeuralController(joint_limits=np.zeros(3), velocity_limits=np.ones(3), torque_limits=np.ones(3),
                                  dt=0.001)
     with pytest.raises(InvalidInputError, match="k2 must be"):
-        AdaptiveNeuralController.for_baxter(gains=ControllerGains(k2=(1.0, 2.0)))
+        baxter_controller(gains=ControllerGains(k2=(1.0, 2.0)))
     with pytest.raises(InvalidInputError, match="delta_inf"):
         Envelope(delta0=0.1, delta_inf=0.2)
     with pytest.raises(InvalidInputError, match="weight_dtype"):
@@ -521,7 +521,7 @@ def test_bad_configuration_is_rejected():
 
 
 def test_computed_torque_holds_the_nominal_arm_still():
-    ctrl = ComputedTorqueController.for_baxter(dt=0.001)
+    ctrl = baxter_computed_torque(dt=0.001)
     q = np.array([-0.8, -1.2, 0.0, 1.6, 0.0, 1.2, 0.0])
     from envs.robot import BaxterConfig, BaxterPhysics
 
@@ -536,7 +536,7 @@ def test_computed_torque_holds_the_nominal_arm_still():
 
 
 def test_baxter_circle_error_after_the_first_period_is_within_004_rad():
-    metrics = evaluate_tracking("BaxterTrack-v0", controller="rbfnn", duration=6.0, seed=0)
+    metrics = evaluate_tracking("BaxterTrack-v0", controller="rbfnn", duration=6.0, seed=0).to_dict()
     assert metrics["max_abs_error_after_transient"].shape == (7,)
     assert np.all(metrics["max_abs_error_after_transient"] <= 0.04)
     assert metrics["within_band_after_transient"]

@@ -15,6 +15,8 @@ import pytest
 from cli import artifacts
 from cli.report import MATPLOTLIB_HINT, load_run, make_report
 from dmp_pipeline import DemoSet, InvalidInputError, Trajectory
+from dmp_pipeline.control import Envelope, EpisodeLog, tracking_metrics
+from envs.evaluate import TrackingResult
 
 needs_matplotlib = pytest.mark.skipif(importlib.util.find_spec("matplotlib") is None,
                                       reason="needs the plots extra (matplotlib)")
@@ -108,7 +110,7 @@ def sinusoid_paths(n: int = 3, samples: int = 120) -> list[np.ndarray]:
     return paths
 
 
-def tracking_series(samples: int = 50, n: int = 7) -> dict:
+def tracking_series(samples: int = 50, n: int = 7) -> TrackingResult:
     """A small stand-in for an ``evaluate_tracking`` result of an adaptive controller on the drawing."""
     t = np.linspace(0.0, 2.0, samples)
     q_ref = 0.3 * np.sin(t[:, None] + np.arange(n))
@@ -116,11 +118,13 @@ def tracking_series(samples: int = 50, n: int = 7) -> dict:
     learning = (1 - np.exp(-t))[:, None] * np.linspace(-3, 1, n)
     y = np.linspace(0.10, 0.30, 200)
     ink = np.column_stack([0.65 + 0.031 * np.sin(2 * np.pi * (y - 0.10) / 0.20), y])
-    return {"t": t, "q": q_ref + error, "q_ref": q_ref, "error": error,
-            "delta": 0.16 * np.exp(-t) + 0.04, "tau": learning, "compensation": learning,
-            "w_g_column_norms": np.abs(learning), "tool_pos": np.zeros((samples, 3)),
-            "controller": "rbfnn", "env_id": "BaxterDraw-v0", "payload_mass": 0.0, "band": 0.04,
-            "task_info": {"ink": ink, "ink_error": 0.0007}}
+    log = EpisodeLog(dt=float(t[1] - t[0]), error=error, torque=learning[:-1], t=t, q=q_ref + error, q_ref=q_ref,
+                     tau=learning, compensation=learning, w_g_column_norms=np.abs(learning),
+                     final_w_g_column_norms=np.abs(learning[-1]), clipped_per_joint=np.zeros(n, dtype=int),
+                     extras={"tool_pos": np.zeros((samples, 3))})
+    return TrackingResult(controller="rbfnn", adaptive=True, env_id="BaxterDraw-v0", seed=0, payload_mass=0.0,
+                          log=log, metrics=tracking_metrics(log), envelope=Envelope(),
+                          task={"ink": ink, "ink_error": 0.0007})
 
 
 def build_draw_run(directory: Path) -> Path:
@@ -128,10 +132,10 @@ def build_draw_run(directory: Path) -> Path:
     (directory / artifacts.TRAJECTORIES).mkdir(parents=True)
     (directory / artifacts.TRACKING).mkdir()
     paths = sinusoid_paths()
-    DemoSet.from_arrays(paths, dt=0.05, names=("x", "y", "z")).save(directory / artifacts.DEMOS)
+    DemoSet.from_arrays(paths, dt=0.05, space="task").save(directory / artifacts.DEMOS)
     mean = np.mean(paths, axis=0)
     zeros = np.zeros_like(mean)
-    Trajectory(np.arange(len(mean)) * 0.05, mean, zeros, zeros).save(
+    Trajectory(np.arange(len(mean)) * 0.05, mean, zeros, zeros, space="task").save(
         directory / artifacts.TRAJECTORIES / "reproduction.npz")
     result = tracking_series()
     artifacts.save_tracking(directory / artifacts.TRACKING / "rbfnn.npz", result)

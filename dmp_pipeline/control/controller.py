@@ -21,27 +21,8 @@ Control law (one call of :meth:`AdaptiveNeuralController.step`, n joints, every 
 reference acceleration ``theta_d_ddot``; :func:`.transform.desired_velocity_derivative`).
 The torque is clipped to the effort limits; the clipped share is counted.
 
-Gains (not given by the paper; defaults of :class:`ControllerGains` (``for_baxter``) and
-:class:`.rbf.NetworkConfig`, chosen a priori from the closed-loop analysis below and then
-checked, unchanged, on payloads 0-2 kg and five seeds; never tuned to one payload):
-
-* Near ``e = 0`` (``sigma = 1``: ``L'(0) = 2``) the law is a PD loop with stiffness
-  ``2 k1 k2 + 4 k_b / delta^2`` (2,500 N·m/rad from the barrier alone at ``delta_inf = 0.04``)
-  and damping ``k2``. ``k1 = 5`` 1/s gives the position loop a 0.1 s time constant
-  (``e_dot = -2 k1 e`` once ``theta_dot = v_d``).
-* ``k2`` sets the velocity loop ``M e_v_dot = -k2 e_v``. Baxter's joint inertias along the
-  circle (MuJoCo, with armature) are 0.9-3.0 kg·m² on s0-e1, ~0.2 on w0 and w1 and 0.011 on
-  w2. ``k2 = 20`` N·m·s/rad on s0-e1 and 2 on w0-w2 give time constants ``I / k2`` of
-  45-150 ms (w2: 5.5 ms) and keep the explicit 1 kHz velocity loop well damped on the
-  lightest joint (``1 - k2 dt / I = 0.82`` on w2; 20 on the wrist still runs but gives 1 - 1.8).
-* ``Gamma_G = Gamma_r = 20``, ``Gamma_M = Gamma_C = 2`` and ``rho = 1e-3`` for all four
-  networks. G-hat and r-hat act like an integral term ``~2 k1 Gamma |S|^2`` on the position
-  error (``|S_G|^2 = 4.6-4.9`` along the circle); with these rates the learned compensation
-  settles within 1-2 s, well inside the first 4 s period (on the circle with 0.94 kg it
-  converges to -4.69 N·m on s1 and -3.11 N·m on e1 against the payload's holding torque of
-  -4.78 and -3.20 N·m). The M and C inputs are multiplied by ``v_d_dot`` and ``v_d`` (~1), so
-  they get a tenth of the rate. ``rho`` (sigma-modification) bounds the weights with a
-  forgetting time ``1 / (Gamma rho)`` of 50 s (G, r) and 500 s (M, C), longer than an episode.
+Gains are not given by the paper: :class:`ControllerGains` holds them, and Baxter's, with the
+procedure that chose them, are in :mod:`envs.robot.controllers`.
 
 Safety: an initial error outside the envelope (``|e_i(0)| >= delta0``) raises
 :class:`InitialErrorError` (or, with ``widen_envelope=True``, ``delta0`` is raised so that
@@ -59,15 +40,13 @@ on their references instead of letting every weight wind up.
 
 Implementation: with ``implementation="fast"`` (the default) a step is one call of a compiled
 kernel (:mod:`._kernels`, numba): the observation checks, the control law, the RBF
-estimates (:class:`.rbf.FastDynamicsNetworks`), the torque and the update bookkeeping;
-78 us per step for Baxter's 398,034 float32 weights (12,700 steps/s on one core and one
-BLAS thread; the control law alone 4.7 us), against 245 us for the numpy organisation it
-replaced. Observations of other types (lists, other dtypes, non-contiguous or read-only
-arrays) take a checked path that converts them first, with the same result.
-``implementation="plain"`` runs the direct transcription :class:`.rbf.PlainDynamicsNetworks`
-(the reference). The BLAS products are small: with OpenBLAS's default thread pool on a busy
-2-core machine the flush's gemm was seen to take 8-15 ms instead of 0.6 ms, so limit BLAS to
-one thread (``OPENBLAS_NUM_THREADS=1`` or threadpoolctl, as ``benchmarks/bench_control.py`` does).
+estimates (:class:`.rbf.FastDynamicsNetworks`), the torque and the update bookkeeping
+(its speed is measured by ``benchmarks/bench_control.py``, figures in benchmarks/README.md).
+Observations of other types (lists, other dtypes, non-contiguous or read-only arrays) take a
+checked path that converts them first, with the same result. ``implementation="plain"`` runs
+the direct transcription :class:`.rbf.PlainDynamicsNetworks` (the reference). The BLAS
+products are small and a busy thread pool slows them: limit BLAS to one thread
+(threadpoolctl), as :func:`envs.evaluate.evaluate_tracking` does.
 
 Baselines with the same ``step(obs) -> tau`` interface: ``AdaptiveNeuralController(...,
 learning=False)`` (weights held at zero, "no-nn") and :class:`ComputedTorqueController`
@@ -85,6 +64,7 @@ import mujoco
 import numpy as np
 
 from ..errors import InvalidInputError
+from ..validation import check_number, check_per_joint
 from . import _kernels as K
 from .rbf import (
     FastDynamicsNetworks,
@@ -92,6 +72,7 @@ from .rbf import (
     PlainDynamicsNetworks,
     input_blocks,
 )
+from .robot import RobotDescription
 from .transform import DEFAULT_CLAMP_MARGIN, Envelope, branch_bounds
 
 #: Observation entries the controllers read (the environments' names).
@@ -99,8 +80,6 @@ OBS_KEYS = ("qpos", "qvel", "q_ref", "qd_ref", "qdd_ref")
 #: Baxter's joints (s0, s1, e0, e1, w0, w1, w2) give no acceleration limits; the v_d_dot block
 #: of the r-hat network spans +-ACCELERATION_PER_VELOCITY x the velocity limits (rad/s^2).
 ACCELERATION_PER_VELOCITY = 2.0
-#: Default k2 of Baxter (N·m·s/rad): shoulder and elbow joints, then the wrist.
-BAXTER_K2 = (20.0, 20.0, 20.0, 20.0, 2.0, 2.0, 2.0)
 
 MESSAGES = {
     "missing": "observation lacks {key!r} (expected keys: {keys})",
@@ -123,17 +102,6 @@ class InitialErrorError(InvalidInputError):
     """The initial joint error lies outside the envelope ``|e(0)| < delta0`` of eq. (30)."""
 
 
-def _per_joint(name: str, value: float | Sequence[float], n: int, positive: bool = True) -> np.ndarray:
-    array = np.asarray(value, dtype=float)
-    if array.ndim == 0:
-        array = np.full(n, float(array))
-    if array.shape != (n,):
-        raise InvalidInputError(f"{name} must be a scalar or have shape ({n},), got {array.shape}")
-    if not np.all(np.isfinite(array)) or (positive and np.any(array <= 0)) or np.any(array < 0):
-        raise InvalidInputError(f"{name} must be finite and {'> 0' if positive else '>= 0'}, got {array.tolist()}")
-    return array
-
-
 @dataclass(frozen=True)
 class ControllerGains:
     """Feedback gains of eqs. (33) and (36) (see the module docstring for the choice).
@@ -143,8 +111,8 @@ class ControllerGains:
     k1 : float or sequence of n floats, default 5.0
         Position-loop gain of eq. (33), 1/s.
     k2 : float or sequence of n floats, default 10.0
-        Velocity-loop gain of eq. (36), N·m·s/rad. :meth:`for_baxter` gives Baxter's
-        :data:`BAXTER_K2` (20 on s0-e1, 2 on the light wrist joints).
+        Velocity-loop gain of eq. (36), N·m·s/rad (Baxter's, 20 on s0-e1 and 2 on the light
+        wrist joints, are :func:`envs.robot.baxter_gains`).
     barrier : float, default 1.0
         Weight ``k_b`` of the barrier term ``Q_dot phi / delta`` of eq. (36), N·m·rad (the paper: 1).
     """
@@ -152,11 +120,6 @@ class ControllerGains:
     k1: float | tuple[float, ...] = 5.0
     k2: float | tuple[float, ...] = 10.0
     barrier: float = 1.0
-
-    @classmethod
-    def for_baxter(cls) -> ControllerGains:
-        """Our gains for Baxter's left arm (see the module docstring)."""
-        return cls(k1=5.0, k2=BAXTER_K2)
 
 
 @dataclass(slots=True)
@@ -268,6 +231,8 @@ class AdaptiveNeuralController:
     delta0_ : float or None
         The envelope's ``delta0`` in use this episode (differs from ``envelope.delta0`` only
         after widening).
+    envelope_ : Envelope
+        The envelope in use this episode (``envelope`` with ``delta0_`` after widening).
     n_steps_, n_violations_, n_clipped_, n_held_ : int
         Steps this episode; steps with an envelope violation; clipped (step, joint) torques;
         steps whose weight update was held (anti-windup).
@@ -286,17 +251,15 @@ class AdaptiveNeuralController:
             raise InvalidInputError(f"joint_limits must have shape (n, 2), got {limits.shape}")
         n = limits.shape[0]
         self.n = n
-        velocity = _per_joint("velocity_limits", velocity_limits, n)
+        velocity = check_per_joint("velocity_limits", velocity_limits, n)
         if acceleration_limits is None:
             acceleration_limits = ACCELERATION_PER_VELOCITY * velocity
-        self.torque_limits = _per_joint("torque_limits", torque_limits, n)
+        self.torque_limits = check_per_joint("torque_limits", torque_limits, n)
         self._limits = self.torque_limits.tolist()
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-            raise InvalidInputError(f"dt must be a finite number of seconds > 0, got {dt!r}")
-        self.dt = float(dt)
+        self.dt = check_number("dt", dt, minimum=0.0, strict_minimum=True, unit="s")
         self.gains = gains or ControllerGains()
-        self.k1 = _per_joint("k1", self.gains.k1, n)
-        self.k2 = _per_joint("k2", self.gains.k2, n)
+        self.k1 = check_per_joint("k1", self.gains.k1, n)
+        self.k2 = check_per_joint("k2", self.gains.k2, n)
         if not (math.isfinite(self.gains.barrier) and self.gains.barrier > 0):
             raise InvalidInputError(f"barrier gain must be finite and > 0, got {self.gains.barrier!r}")
         self.envelope = envelope or Envelope()
@@ -329,21 +292,16 @@ class AdaptiveNeuralController:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def for_baxter(cls, dt: float = 0.001, **kwargs: object) -> AdaptiveNeuralController:
-        """Baxter's left arm: its joint, velocity and effort limits (``envs.robot``), the paper's
-        network sizes (3 nodes per dimension, N = 2187) and envelope, our default gains.
+    def from_robot(cls, robot: RobotDescription, dt: float, **kwargs: object) -> AdaptiveNeuralController:
+        """The controller for ``robot``: its joint, velocity and effort limits as the network
+        ranges and the torque clip, the paper's network sizes (3 nodes per dimension) and envelope.
 
-        Keyword arguments override any constructor parameter (e.g. ``torque_limits`` read from
-        an environment's action space, ``learning=False``).
+        Keyword arguments override any constructor parameter (e.g. ``gains``, ``torque_limits``
+        read from an environment's action space, ``learning=False``).
         """
-        from envs.robot import ARM_JOINTS, BaxterConfig
-
-        defaults: dict[str, object] = {
-            "joint_limits": np.array([[j.lower, j.upper] for j in ARM_JOINTS]),
-            "velocity_limits": np.array([j.velocity for j in ARM_JOINTS]),
-            "torque_limits": np.array(BaxterConfig().effort_limits),
-            "gains": ControllerGains.for_baxter(),
-        }
+        defaults: dict[str, object] = {"joint_limits": robot.joint_limits,
+                                       "velocity_limits": robot.velocity_limits,
+                                       "torque_limits": robot.effort_limits}
         defaults.update(kwargs)
         return cls(dt=dt, **defaults)
 
@@ -353,7 +311,7 @@ class AdaptiveNeuralController:
         self._lo: np.ndarray | None = None
         self._hi: np.ndarray | None = None
         self.delta0_: float | None = None
-        self._envelope = self.envelope
+        self.envelope_ = self.envelope
         self._cf[K.CF_E:] = 0.0
         self._cs[K.CS_T0] = self._cs[K.CS_TPREV] = 0.0
         self._ci[K.CI_STEPS] = self._ci[K.CI_HELD] = self._ci[K.CI_VIOLATIONS] = self._ci[K.CI_HASPREV] = 0
@@ -414,7 +372,7 @@ class AdaptiveNeuralController:
                 raise InitialErrorError(MESSAGES["initial"].format(joints=joints, delta0=envelope.delta0))
             delta0 = float(np.max(np.abs(e0) / bound) / 0.8)
             envelope = dataclasses.replace(envelope, delta0=delta0)
-        self._envelope = envelope
+        self.envelope_ = envelope
         self.delta0_ = envelope.delta0
         self._lo, self._hi = lo, hi
         margin = 1.0 - self.clamp_margin
@@ -523,20 +481,18 @@ class ComputedTorqueController:
     Parameters
     ----------
     model : mujoco.MjModel
-        The nominal model (e.g. ``envs.robot.build_model(BaxterConfig(payload_mass=0))``).
+        The nominal model (for Baxter :func:`envs.robot.baxter_computed_torque` builds it
+        without the payload).
+    joint_names : sequence of str
+        The model's joints driven, in observation order.
     torque_limits : array of shape (n,)
         Effort limits (N·m) for clipping.
     kp, kd : float or array of shape (n,)
         PD gains on the error, 1/s^2 and 1/s (default 100 and 20: critically damped, 10 rad/s).
-    joint_names : sequence of str, optional
-        Joints driven, in observation order (default Baxter's left arm ``envs.robot.JOINT_NAMES``).
     """
 
-    def __init__(self, model: mujoco.MjModel, *, torque_limits: np.ndarray, kp: float | np.ndarray = 100.0,
-                 kd: float | np.ndarray = 20.0, joint_names: Sequence[str] | None = None) -> None:
-        if joint_names is None:
-            from envs.robot import JOINT_NAMES
-            joint_names = JOINT_NAMES
+    def __init__(self, model: mujoco.MjModel, *, joint_names: Sequence[str], torque_limits: np.ndarray,
+                 kp: float | np.ndarray = 100.0, kd: float | np.ndarray = 20.0) -> None:
         ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) for name in joint_names]
         missing = [name for name, index in zip(joint_names, ids, strict=True) if index < 0]
         if missing:
@@ -546,24 +502,12 @@ class ComputedTorqueController:
         self.n = len(ids)
         self._qpos_adr = model.jnt_qposadr[ids].copy()
         self._dof_adr = model.jnt_dofadr[ids].copy()
-        self.torque_limits = _per_joint("torque_limits", torque_limits, self.n)
-        self.kp = _per_joint("kp", kp, self.n, positive=False)
-        self.kd = _per_joint("kd", kd, self.n, positive=False)
+        self.torque_limits = check_per_joint("torque_limits", torque_limits, self.n)
+        self.kp = check_per_joint("kp", kp, self.n, positive=False)
+        self.kd = check_per_joint("kd", kd, self.n, positive=False)
         self._reader = _ObservationReader(self.n)
         self.n_clipped_per_joint_ = np.zeros(self.n, dtype=int)
         self.last_torque_raw_: np.ndarray | None = None
-
-    @classmethod
-    def for_baxter(cls, dt: float = 0.001, config: object | None = None,
-                   **kwargs: object) -> ComputedTorqueController:
-        """The payload-free Baxter model (``config``: a :class:`envs.robot.BaxterConfig` whose
-        payload is set to 0; default the environment's defaults) at control step ``dt``."""
-        from envs.robot import BaxterConfig, build_model
-
-        base = config if config is not None else BaxterConfig()
-        nominal = dataclasses.replace(base, payload_mass=0.0, timestep=dt)
-        kwargs.setdefault("torque_limits", np.array(nominal.effort_limits))
-        return cls(build_model(nominal), **kwargs)
 
     def reset(self) -> None:
         """Nothing is learned; resets the counters."""
@@ -591,27 +535,3 @@ class ComputedTorqueController:
             self.n_clipped_per_joint_ += clipped
         self.last_torque_raw_ = torque_raw
         return torque
-
-
-CONTROLLERS = ("rbfnn", "no-nn", "computed-torque")
-
-
-def make_controller(name: str, *, dt: float = 0.001, torque_limits: np.ndarray | None = None,
-                    config: object | None = None,
-                    **kwargs: object) -> AdaptiveNeuralController | ComputedTorqueController:
-    """One of :data:`CONTROLLERS` for Baxter's left arm.
-
-    ``"rbfnn"``: :meth:`AdaptiveNeuralController.for_baxter`; ``"no-nn"``: the same with
-    ``learning=False``; ``"computed-torque"``: :meth:`ComputedTorqueController.for_baxter`
-    (``config`` is the environment's :class:`envs.robot.BaxterConfig`). ``kwargs`` go to the
-    constructor.
-    """
-    if name not in CONTROLLERS:
-        raise InvalidInputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
-    if torque_limits is not None:
-        kwargs["torque_limits"] = np.asarray(torque_limits, dtype=float)
-    if name == "computed-torque":
-        return ComputedTorqueController.for_baxter(dt, config, **kwargs)
-    if name == "no-nn":
-        kwargs["learning"] = False
-    return AdaptiveNeuralController.for_baxter(dt, **kwargs)

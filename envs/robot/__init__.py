@@ -7,10 +7,12 @@ Public API::
 
     from envs.robot import BaxterConfig, BaxterPhysics, build_spec, compile_model
     from envs.robot import IKSolver, solve_path, solve_pose, GRIPPER_DOWN, UnreachableTargetError
+    from envs.robot import baxter_controller, baxter_description, make_controller
 """
 
 from .baxter import (
     ACTUATOR_NAMES,
+    ARM_JOINT_SHORT_NAMES,
     ARM_JOINTS,
     ARM_LINKS,
     DEFAULT_ARMATURE,
@@ -33,6 +35,15 @@ from .baxter import (
     rpy_to_quat,
     set_payload_mass,
 )
+from .controllers import (
+    BAXTER_K2,
+    CONTROLLERS,
+    baxter_computed_torque,
+    baxter_controller,
+    baxter_description,
+    baxter_gains,
+    make_controller,
+)
 from .kinematics import (
     DEFAULT_Q_INIT,
     GRIPPER_DOWN,
@@ -49,6 +60,9 @@ from .kinematics import (
 )
 
 __all__ = [
+    "BAXTER_K2", "CONTROLLERS", "baxter_computed_torque", "baxter_controller", "baxter_description",
+    "baxter_gains", "make_controller",
+    "ARM_JOINT_SHORT_NAMES",
     "ACTUATOR_NAMES", "ARM_JOINTS", "ARM_LINKS", "DEFAULT_ARMATURE", "DEFAULT_Q_INIT", "GRIPPER_DOWN",
     "GRIPPER_MASS", "HAND_SITE", "JOINT_NAMES", "PAYLOAD_BODY", "POINT_DOWN", "TOOL_OFFSET", "TOOL_SITE",
     "BaxterConfig", "BaxterHandles", "BaxterPhysics", "IKInputError", "IKOptions", "IKResult", "IKSolution",

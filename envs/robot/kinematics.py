@@ -35,6 +35,8 @@ import mujoco
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from dmp_pipeline.errors import InvalidInputError
+
 from .baxter import TOOL_SITE, get_handles
 
 __all__ = [
@@ -68,11 +70,11 @@ _VEE_A = np.array([7, 2, 3])  # flat indices of S[2, 1], S[0, 2], S[1, 0]
 _VEE_B = np.array([5, 6, 1])  # flat indices of S[1, 2], S[2, 0], S[0, 1]
 
 
-class IKInputError(ValueError):
+class IKInputError(InvalidInputError):
     """Bad input to the IK solvers (shape, non-finite value, bad option); the message says which."""
 
 
-class UnreachableTargetError(ValueError):
+class UnreachableTargetError(InvalidInputError):
     """The solver could not reach a target within tolerance and joint limits.
 
     Attributes

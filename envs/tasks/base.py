@@ -9,6 +9,8 @@ file implementing these methods.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import mujoco
@@ -16,6 +18,7 @@ import numpy as np
 from gymnasium import spaces
 
 from dmp_pipeline import Trajectory
+from dmp_pipeline.control import EpisodeLog
 
 from ..robot import BaxterPhysics
 
@@ -24,6 +27,17 @@ TABLE_TOP_Z = -0.22
 #: Table extent: centre (x, y) and half sizes (m, base frame).
 TABLE_CENTRE = (0.75, 0.25)
 TABLE_HALF = (0.35, 0.55)
+
+
+@dataclass(frozen=True)
+class TaskCheck:
+    """A task check's result: the measured ``value``, the ``threshold`` it is compared with,
+    whether it ``passed`` and a ``note`` saying why where that is not obvious."""
+
+    value: float
+    threshold: float
+    passed: bool
+    note: str = ""
 
 
 def add_table(spec: mujoco.MjSpec, top_z: float = TABLE_TOP_Z) -> None:
@@ -124,3 +138,21 @@ class Task:
     def info(self, physics: BaxterPhysics) -> dict[str, Any]:
         """Summary of the episode so far (returned by ``reset`` and at the episode's end)."""
         return {}
+
+    # -- the task's own metrics and checks (after an episode) ----------------------------------
+    #: Checks a scenario may ask of this task (``expect`` keys), with what they compare.
+    checks: dict[str, str] = {}
+
+    def outcome(self, physics: BaxterPhysics, log: EpisodeLog) -> dict[str, Any]:
+        """The task's metrics of an episode just run (``log``: its record); default :meth:`info`."""
+        return dict(self.info(physics))
+
+    def describe(self, outcome: Mapping[str, Any]) -> str:
+        """One short phrase for a summary table (e.g. ``poured 100%``); default ``-``."""
+        return "-"
+
+    def check(self, name: str, wanted: Any, outcome: Mapping[str, Any],
+              demo_stats: Mapping[str, float] | None = None) -> TaskCheck:
+        """Evaluate check ``name`` (one of :attr:`checks`) with the scenario's value ``wanted``."""
+        raise KeyError(f"task {self.name!r} has no check {name!r} "
+                       f"(its checks: {', '.join(self.checks) or 'none'})")

@@ -70,6 +70,7 @@ IK every 10 ms and a cubic spline (:func:`task_to_joint_reference`).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from functools import lru_cache
 from typing import Any
 
@@ -80,9 +81,10 @@ from scipy.interpolate import interp1d
 from scipy.spatial import cKDTree
 
 from dmp_pipeline import Trajectory
+from dmp_pipeline.control import EpisodeLog
 
 from ..robot import GRIPPER_DOWN, TOOL_OFFSET, BaxterPhysics
-from .base import TABLE_TOP_Z, Task, add_table
+from .base import TABLE_TOP_Z, Task, TaskCheck, add_table
 from .track import joint_reference_from_path
 
 # ----------------------------------------------------------------------------- geometry (m)
@@ -140,6 +142,18 @@ def target_x(y: np.ndarray, amplitude: float = TARGET_AMPLITUDE) -> np.ndarray:
     """x (m) of the target sinusoid at ``y`` (m), any shape; ``amplitude`` in m."""
     y = np.asarray(y, dtype=float)
     return TARGET_X + amplitude * np.sin(2.0 * np.pi * (y - TARGET_Y_START) / TARGET_WAVELENGTH)
+
+
+#: Ink length, as a share of the target sinusoid's length, needed for ``ink_error_below_demos``
+#: to count (the check compares distances to the curve; a short stroke near it is no drawing).
+#: The reproductions draw 0.245 m of ink along the 0.239 m curve; 0.9 leaves room for a stroke
+#: that starts or ends a little inside the curve's ends.
+MIN_INK_LENGTH = 0.9
+
+
+def target_length() -> float:
+    """Length (m) of the target sinusoid on the paper."""
+    return float(np.linalg.norm(np.diff(target_curve(), axis=0), axis=1).sum())
 
 
 def target_curve(n: int = _POLYLINE_SAMPLES) -> np.ndarray:
@@ -498,6 +512,44 @@ class DrawTask(Task):
         return {"ink": ink, "ink_error": curve_error(ink), "target_error": target_error(ink),
                 "ink_coverage": float(self._covered.mean()), "ink_length": length,
                 "ink_strokes": int(starts.sum()), "max_depth": self._max_depth}
+
+    checks = {"ink_error_below_demos": "mean ink distance from the sinusoid below the demonstrations' (and "
+                                       "at least MIN_INK_LENGTH of the curve's length drawn)",
+              "smoother_than_demos": "mean squared jerk of the drawn x-y path below the demonstrations'"}
+
+    def outcome(self, physics: BaxterPhysics, log: EpisodeLog) -> dict[str, Any]:
+        """:meth:`info` plus ``drawn_jerk`` (mean squared jerk of the tool's x-y path, m^2/s^6;
+        NaN for fewer than 11 samples) and ``ink_length_share`` (ink length / the curve's)."""
+        out = self.info(physics)
+        tool = log.extras.get("tool_pos")
+        out["drawn_jerk"] = (mean_squared_jerk(log.t, tool[:, :2]) if tool is not None and len(log.t) > 10
+                             else float("nan"))
+        out["ink_length_share"] = out["ink_length"] / target_length()
+        return out
+
+    def describe(self, outcome: Mapping[str, Any]) -> str:
+        if outcome.get("ink_error") is None:
+            return "no ink"
+        coverage = 100 * float(outcome.get("ink_coverage", 0))
+        return f"ink {1e3 * outcome['ink_error']:.2f} mm, {coverage:.3g}% covered"
+
+    def check(self, name: str, wanted: Any, outcome: Mapping[str, Any],
+              demo_stats: Mapping[str, float] | None = None) -> TaskCheck:
+        if name not in self.checks:
+            return super().check(name, wanted, outcome, demo_stats)
+        key, demo_key = (("ink_error", "demo_ink_error") if name == "ink_error_below_demos"
+                         else ("drawn_jerk", "demo_jerk"))
+        value = outcome.get(key)
+        value = float("nan") if value is None else float(value)
+        threshold = float(demo_stats[demo_key]) if demo_stats else float("nan")
+        achieved, note = bool(value < threshold), ""
+        if name == "ink_error_below_demos":          # a short stroke near the curve is not a drawing
+            share = float(outcome.get("ink_length_share", 0.0))
+            if share < MIN_INK_LENGTH:
+                achieved = False
+                note = (f"ink only {1e3 * share * target_length():.0f} mm long, the curve needs "
+                        f"{1e3 * MIN_INK_LENGTH * target_length():.0f} mm")
+        return TaskCheck(value, threshold, achieved == bool(wanted), note)
 
     # -- rendering -----------------------------------------------------------------------------
     def decorate_scene(self, scene: mujoco.MjvScene, width: float = 0.0012, max_segments: int = 1500) -> None:

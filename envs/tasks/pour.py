@@ -76,6 +76,7 @@ solution within tolerance).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from functools import lru_cache
 from typing import Any
 
@@ -89,7 +90,7 @@ from dmp_pipeline import Trajectory
 from ..base import OptionError
 from ..robot import PAYLOAD_BODY, BaxterPhysics
 from ..robot.baxter import ARM_JOINTS, LEFT_ARM_MOUNT_RPY, LEFT_ARM_MOUNT_XYZ
-from .base import TABLE_CENTRE, TABLE_HALF, TABLE_TOP_Z, Task, add_table
+from .base import TABLE_CENTRE, TABLE_HALF, TABLE_TOP_Z, Task, TaskCheck, add_table
 
 # ----------------------------------------------------------------------------- geometry (m, kg)
 #: Container inner half sizes: along the gripper axis (hand z), between the fingers (hand y).
@@ -547,3 +548,15 @@ class PourTask(Task):
         poured, spilled, remaining = self.shares(physics)
         return {"poured": poured, "spilled": spilled, "remaining": remaining,
                 "n_spheres": self.n_spheres, "cup_pos": self.cup_pos.copy()}
+
+    checks = {"poured_min": "share of the spheres in the cup at the end >= the value"}
+
+    def describe(self, outcome: Mapping[str, Any]) -> str:
+        return f"poured {100 * float(outcome['poured']):.0f}%"
+
+    def check(self, name: str, wanted: Any, outcome: Mapping[str, Any],
+              demo_stats: Mapping[str, float] | None = None) -> TaskCheck:
+        if name != "poured_min":
+            return super().check(name, wanted, outcome, demo_stats)
+        value = float(outcome["poured"])
+        return TaskCheck(value, float(wanted), bool(value >= wanted))
