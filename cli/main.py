@@ -7,8 +7,11 @@ it). Bad input -- a missing or foreign file, a wrong goal length, an unknown env
 controller or scenario key -- prints one line ``error: ...`` on stderr and exits with code 2,
 without a traceback and without writing a partial output file.
 
-Exit codes: 0 success; 1 a scenario's checks failed (``run``) or an internal error; 2 bad
-input; 130 interrupted.
+Exit codes: 0 success; 1 a run failed (a scenario's checks, an unstable simulation) or an
+internal error (any exception that is not an input error: printed as a bug, ``--debug`` or
+``BAXTER_LFD_DEBUG=1`` shows the traceback); 2 bad input (:class:`dmp_pipeline.errors.
+InvalidInputError`, the root of every input error, or an ``OSError`` on the user's files);
+130 interrupted.
 """
 
 from __future__ import annotations
@@ -30,10 +33,22 @@ from . import artifacts
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
 
 
+#: Set to 1 (or pass ``--debug``) to print the traceback of an internal error.
+DEBUG_ENV = "BAXTER_LFD_DEBUG"
+BUG_MESSAGE = ("internal error (a bug in baxter-lfd, not in your input): {kind}: {message}; "
+               "rerun with --debug for the traceback and report it")
+
+
 class BadInput(click.ClickException):
     """Bad input: one line on stderr, exit code 2."""
 
     exit_code = 2
+
+
+class RunFailed(click.ClickException):
+    """A run that finished but failed (unstable simulation, failed checks): exit code 1."""
+
+    exit_code = 1
 
 
 class LfdGroup(click.Group):
@@ -59,14 +74,30 @@ class LfdGroup(click.Group):
         except click.ClickException as exc:
             click.echo(f"error: {_one_line(exc.format_message())}", err=True)
             code = exc.exit_code
-        except (InvalidInputError, ValueError, OSError) as exc:
+        except (InvalidInputError, OSError) as exc:       # the user's input or the user's files
             click.echo(f"error: {_one_line(str(exc))}", err=True)
             code = 2
+        except Exception as exc:                          # anything else is our bug
+            if _debugging(args):
+                import traceback
+
+                traceback.print_exc(file=sys.stderr)
+            click.echo("error: " + BUG_MESSAGE.format(kind=type(exc).__name__,
+                                                      message=_one_line(str(exc)) or "(no message)"), err=True)
+            code = 1
         else:
             code = returned if isinstance(returned, int) else 0
         if standalone_mode:
             sys.exit(code)
         return code
+
+
+def _debugging(args: Sequence[str] | None) -> bool:
+    """Whether ``--debug`` was given (before the command) or ``BAXTER_LFD_DEBUG`` is set."""
+    import os
+
+    argv = list(args) if args is not None else sys.argv[1:]
+    return "--debug" in argv or os.environ.get(DEBUG_ENV, "") not in ("", "0")
 
 
 def _one_line(text: str) -> str:
@@ -103,7 +134,7 @@ def _recording(path: Path | None, spawn: bool, name: str, quiet: bool = False):
 
 def _check_output(path: Path) -> None:
     """Refuse an output path that cannot be created (a directory, a missing parent, ...)."""
-    from dmp_pipeline._npz import output_path
+    from dmp_pipeline.atomic import output_path
 
     output_path(path)
 
@@ -185,6 +216,8 @@ def _load(kind: str, path: Path):
 # ----------------------------------------------------------------------------- commands
 @click.group("baxter-lfd", cls=LfdGroup, context_settings=CONTEXT)
 @click.version_option(package_name="baxter-lfd", prog_name="baxter-lfd")
+@click.option("--debug", is_flag=True, expose_value=False,
+              help=f"Print the traceback of an internal error (or set {DEBUG_ENV}=1).")
 def cli() -> None:
     """Learning from demonstration on a simulated Baxter: capture demonstrations, fit a
     GMM-DMP, retarget it, and track it with the adaptive neural controller.
@@ -272,8 +305,8 @@ def capture(task: str, n_demos: int, seed: int, output: Path, csv_files: tuple[P
         demos = stages.capture(task, count, seed, source=source, files=[str(p) for p in csv_files], arm=arm,
                                shape=lasa_shape or "Sine", progress=update)
         demos.save(output)
-        space = stages.space_of(demos.names)
-        recording.log_demos(demos, space=space)
+        space = demos.space
+        recording.log_demos(demos)
     result = {"output": str(output), "task": task, "source": source, "space": space, "n_demos": demos.n_demos,
               "n_dof": demos.n_dof, "names": list(demos.names), "durations": demos.durations}
     plural = "s" if demos.n_demos != 1 else ""
@@ -320,7 +353,7 @@ def fit(demos_path: Path, output: Path, method: str, max_components: int, n_comp
             model, summary = stages.fit(demos, method, max_components=max_components, n_components=n_components,
                                         n_init=n_init, seed=seed, progress=update)
         model.save(output)
-        recording.log_demos(demos, space=summary["space"])
+        recording.log_demos(demos)
         recording.log_model(model, demos)
     summary["output"] = str(output)
     scale, unit = 1e3, "mm" if summary["units"] == "m" else "mrad"
@@ -374,12 +407,12 @@ def retarget(model_path: Path, output: Path, start: str | None, goal: str | None
               "goal_cup": parse_numbers("--goal-cup", goal_cup, 3),
               "duration": duration}
     reporter = _reporter(quiet)
-    reporter.stage("retarget: rollout" + (" and IK" if stages.is_task_space(model.names_) else ""))
+    reporter.stage("retarget: rollout" + (" and IK" if model.space_ == "task" else ""))
     with _recording(rerun_path, spawn, "retarget", quiet) as recording:
         reference = stages.retarget(model, **kwargs)
         reference.joint.save(output)
-        space = stages.space_of(model.names_)
-        recording.log_trajectory("retargeted", reference.motion, space=space)
+        space = model.space_
+        recording.log_trajectory("retargeted", reference.motion)
     result = {"output": str(output), "space": space, "start": reference.start, "goal": reference.goal,
               "duration": reference.motion.duration, "n_samples": len(reference.joint.t)}
     fmt = ", ".join
@@ -453,18 +486,20 @@ def track(traj_path: Path | None, env_id: str, controller: str, payload: float |
     reporter.stage(f"track: {controller} on {env_id}")
     with _recording(rerun_path, spawn, f"track-{env_id}", quiet) as recording:
         with reporter.progress("  tracking") as update:
-            metrics = stages.track(trajectory, env_id, controller=controller, payload=payload, env_options=options,
-                                   duration=duration, seed=seed, progress=update)
-        recording.log_tracking(controller, metrics)
-        recording.log_scene(controller, stages.robot_model(env_id), metrics)
-    summary = artifacts.tracking_summary(metrics)
+            result = stages.track(trajectory, env_id, controller=controller, payload=payload, env_options=options,
+                                  duration=duration, seed=seed, progress=update)
+        recording.log_tracking(controller, result.to_dict())
+        recording.log_scene(controller, stages.robot_model(env_id), result.to_dict())
+    summary = {**artifacts.tracking_summary(result), "task_summary": result.task_summary}
     if series is not None:
-        artifacts.save_tracking(series, metrics)
+        artifacts.save_tracking(series, result)
     artifacts.write_json_atomic(output, summary)
     from .run import format_summary
 
     _emit(as_json, {**summary, "output": str(output), "series": str(series) if series else None},
           f"wrote {output}\n" + format_summary({"cases": {controller: summary}, "checks": []}))
+    if not result.metrics.stable:
+        raise RunFailed(f"{result.log.unstable}; {output} records the failed run")
 
 
 @cli.command(context_settings=CONTEXT)
@@ -511,7 +546,7 @@ def run(scenario: str | None, runs_dir: Path, overrides: tuple[str, ...], quiet:
     if rerun_path is not None:
         import shutil
 
-        from dmp_pipeline._npz import atomic_output
+        from dmp_pipeline.atomic import atomic_output
 
         with atomic_output(rerun_path) as out, open(run_dir / artifacts.RECORDING, "rb") as recording:
             shutil.copyfileobj(recording, out)
