@@ -1,9 +1,9 @@
 """Compiled (numba) kernels of the fast path: one call per control step.
 
-Why compiled: after the separable and pending-update organisation of :mod:`.rbf`, the numpy
-version of a step (245 us) spent most of its time in the overhead of ~50 small numpy calls
-and per-joint Python loops; one fused compiled call removes it (78 us), leaving mainly the
-four BLAS matrix-vector products (39 us, the memory-bound floor) and the amortised flush.
+Why compiled: after the separable and pending-update organisation of :mod:`.rbf`, a numpy
+step spends most of its time in the overhead of ~50 small numpy calls and per-joint Python
+loops; one fused compiled call removes it, leaving mainly the four BLAS matrix-vector
+products (the memory-bound floor) and the amortised flush (times: ``benchmarks/README.md``).
 
 :func:`kernel_py`, compiled once per weight dtype by :func:`kernel`, does in its ``STEP``
 mode everything a step needs except the flush's gemm: observation checks (sizes, NaN/inf,

@@ -79,35 +79,18 @@ speed (tested equal to 1e-11 in float64, through flushes and renormalisations):
   product per block (BLAS gemm; a small compiled loop for the transposed 7-row blocks,
   where gemm is slow).
 
-Organisation and timings
-------------------------
+Organisation
+------------
 Everything a step does except the flush's gemm runs in one compiled call
 (:mod:`._kernels`, numba, no fastmath, so results are bit-identical run to run): the
 observation checks and the control law, the activations, the four BLAS mat-vec products,
-the readout with the pending kernel sums, the torque and the update bookkeeping. The
-numpy organisation it replaced spent most of its ~245 us per step in ~50 small numpy
-calls. Measured with ``benchmarks/bench_control.py`` (20 s circle, one BLAS thread, AMD
-EPYC 2-core VM shared with other jobs, load average 1.5-2.9), per step, float32 / float64
-weights:
-
-* whole step (torque + weight update): 78 / 181 us (12,700 / 5,500 steps/s), against
-  4,500-5,100 us for the benchmark's plain numpy transcription;
-* of which the four mat-vec products: 39 / 85 us (the floor of any implementation that
-  reads every weight once per step);
-* of which the flush (gemm every 32 steps), amortised: 23 / 76 us (float64 gemm runs at
-  a third of the float32 rate here);
-* the rest, ~16 / 20 us: control law, activations, readout, the kernel sums (0-5 us with
-  0-31 pending steps), the call, and cache misses after a flush;
-* the control law alone (``learning=False``), including the call: 4.7 us.
-
-A rank-1 update of all 398,034 weights in place each step (BLAS ``ger``) would cost 126 us;
-the pending scheme costs the flush plus the kernel sums (~26 us). ``flush_every`` between 16
-and 48 gives the same time (the gemm's arithmetic per weight and step is fixed; 64 hits a
-slow OpenBLAS case); 32 is kept.
-
-Weights may be stored in float32 (the default: 2.3x the speed of float64; torques stay
-within 5e-7 relative of the float64 reference over the 20 s circle, see
-``benchmarks/bench_control.py``).
+the readout with the pending kernel sums, the torque and the update bookkeeping. Small numpy
+calls would dominate a step otherwise. The four mat-vec products read every weight once per
+step: they are the floor of any implementation. A rank-1 update of all weights in place each
+step (BLAS ``ger``) costs more than the pending scheme (the flush plus the kernel sums);
+``flush_every = 32`` sits in the flat middle of the measured range. Weights may be stored in
+float32 (the default; torques stay within 5e-7 relative of the float64 reference). The
+measured times of each part are in ``benchmarks/README.md`` (``bench_control.py``).
 """
 
 from __future__ import annotations
