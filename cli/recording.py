@@ -1,5 +1,8 @@
 """The rerun recording of a command: what is logged where, on which timeline, in which colour.
 
+This module is the stage logging (:class:`RunRecording`); the MuJoCo scene's shapes and colours
+come from :mod:`cli.rerun_geometry`, the ``--spawn`` viewer from :mod:`cli.rerun_viewer`.
+
 :class:`RunRecording` wraps one explicit :class:`rerun.RecordingStream` (never the global one, so
 several recordings can live in one process). It writes an ``.rrd`` file (``--rerun FILE.rrd``;
 ``run.rrd`` in a run directory) and/or streams to a viewer (``--spawn``)::
@@ -14,7 +17,7 @@ several recordings can live in one process). It writes an ``.rrd`` file (``--rer
     # close(): default blueprint, flush, atomic rename of the temporary file onto run.rrd
 
 The file is written to a hidden temporary file next to its destination
-(``.<name>.<random>.tmp``, :class:`dmp_pipeline._npz.AtomicFile`, the same writer as every other
+(``.<name>.<random>.tmp``, :class:`dmp_pipeline.atomic.AtomicFile`, the same writer as every other
 output: mode ``0o666 & ~umask``) and renamed into place by :meth:`RunRecording.close`; on an
 exception inside the ``with`` block (or if the object is dropped without ``close``) the
 temporary file is deleted, so an interrupted command never leaves a half-written ``.rrd``.
@@ -45,10 +48,12 @@ pouring scene): ``log_tracking`` + ``log_scene`` + ``close`` take ~0.1 s and wri
 
 Entity paths
 ------------
-``<dof>`` is a DOF's name: ``s0 s1 e0 e1 w0 w1 w2`` for the 7 arm joints in joint space
-(:data:`envs.robot.JOINT_NAMES` without their ``left_`` prefix), ``x y z`` in task space, else
-the DemoSet's ``names`` (or ``dof<j>``). ``<joint>`` is a joint name, ``<case>`` a tracking case (e.g. ``rbfnn``,
-``no-nn``), ``<name>`` a trajectory (``reproduction``, ``retarget-...``). Names are escaped with
+``<dof>`` is a DOF's name as the DemoSet, model or Trajectory carries it (:func:`dof_keys`),
+with Baxter's arm prefix dropped: ``s0 s1 e0 e1 w0 w1 w2`` for ``left_s0`` ... ``left_w2``
+(:data:`envs.robot.ARM_JOINT_SHORT_NAMES`), ``x y z`` for a task-space set. Whether a set is
+in task space (m; 3-D paths logged) is its ``space``, never guessed from the names.
+``<joint>`` is a joint of a tracking series (``s0`` ... ``w2``), ``<case>`` a tracking case (e.g.
+``rbfnn``, ``no-nn``), ``<name>`` a trajectory (``reproduction``, ``retarget-...``). Names are escaped with
 :func:`rerun.escape_entity_path_part`.
 
 | entity path | archetype | timeline | content (unit) |
@@ -85,8 +90,8 @@ the DemoSet's ``names`` (or ``dof<j>``). ``<joint>`` is a joint name, ``<case>``
 `ellipsoids` (Ellipsoids3D: ellipsoids and spheres), `capsules` (Capsules3D) or `cylinders`
 (Cylinders3D). "Scalars (k)" is one entity holding k series (named in its SeriesLines).
 
-Scene geometry: MuJoCo geoms of visual groups 0-2 with non-zero alpha, coloured by
-``geom_rgba`` (a material's colour where the geom keeps the default grey).
+Scene geometry (:mod:`cli.rerun_geometry`): MuJoCo geoms of visual groups 0-2 with non-zero
+alpha, coloured by ``geom_rgba`` (a material's colour where the geom keeps the default grey).
 
 Colours: joint j and demonstration i take colour j (i) of the tab10 palette; trajectories
 take gold, cyan, pink, green in the order they are logged; q_ref is light grey against the
@@ -103,8 +108,6 @@ torques), the texts and the report figures; the time panel on the ``time`` timel
 from __future__ import annotations
 
 import os
-import shutil
-import socket
 import sys
 import time
 import weakref
@@ -116,10 +119,12 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from dmp_pipeline._npz import AtomicFile
-from dmp_pipeline.demos import BAXTER_ARM_JOINTS, TASK_SPACE_NAMES
+from dmp_pipeline.atomic import AtomicFile
 from dmp_pipeline.dmp import forcing_targets, phase
 from dmp_pipeline.models import GMMDMP
+
+from .rerun_geometry import geom_archetypes, object_name, rest_poses, visible_geoms_by_body, xyzw
+from .rerun_viewer import spawn_viewer
 
 if TYPE_CHECKING:
     import mujoco
@@ -141,8 +146,6 @@ COMPONENT_COLOR = (120, 190, 255)
 TOOL_COLOR = (255, 140, 0)
 INK_COLOR = (20, 40, 170)
 
-#: Default viewer port of ``rerun`` (``--spawn``).
-VIEWER_PORT = 9876
 #: Scene samples are logged at most this often (Hz).
 SCENE_MAX_RATE = 20.0
 #: Trajectories (rollouts at 1 kHz) are logged at most this often (Hz).
@@ -154,10 +157,6 @@ _GMR_POINTS = 200
 _INK_STROKE_GAP = 0.005
 #: Height of the ink above the paper surface, against z-fighting (m).
 _INK_LIFT = 3e-4
-#: Geoms of these MuJoCo visual groups are drawn (the viewer's default).
-_VISIBLE_GROUPS = (0, 1, 2)
-_PLANE_HALF_SIZE = 2.0                   # m, for an infinite plane
-_PLANE_HALF_THICKNESS = 5e-4             # m
 
 
 def _warn(message: str) -> None:
@@ -176,50 +175,30 @@ def _duration(name: str, seconds: np.ndarray) -> rr.TimeColumn:
     return rr.TimeColumn(name, duration=np.asarray(seconds, dtype=float))
 
 
-def _display_available() -> bool:
-    """Whether a viewer window can open: on Linux and other X11/Wayland systems, ``DISPLAY`` or
-    ``WAYLAND_DISPLAY`` must be set; macOS and Windows always have a display."""
-    if sys.platform in ("darwin", "win32"):
-        return True
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-
-
-def _port_open(port: int, timeout: float = 0.5) -> bool:
-    """Whether something listens on ``127.0.0.1:port``."""
-    try:
-        with socket.create_connection(("127.0.0.1", port), timeout=timeout):
-            return True
-    except OSError:
-        return False
-
-
-def _viewer_executable() -> str | None:
-    """The ``rerun`` executable next to this Python (the SDK's own, in a virtual environment),
-    else the one on PATH."""
-    candidate = Path(sys.executable).parent / ("rerun.exe" if os.name == "nt" else "rerun")
-    return str(candidate) if candidate.exists() else shutil.which("rerun")
-
-
 def _markdown_cell(value: Any) -> str:
     """``value`` as one cell of a Markdown table (pipes escaped, on one line)."""
     return " ".join(str(value).split()).replace("|", "\\|")
 
 
-def dof_keys(n_dof: int, space: str, names: Sequence[str] | None = None) -> tuple[str, ...]:
-    """Entity-path names of ``n_dof`` DOFs: the arm's joint names in joint space (7 DOF),
-    ``x y (z)`` in task space (2-3 DOF), else ``names`` or ``dof<j>``."""
-    if space == "joint" and n_dof == len(BAXTER_ARM_JOINTS):
-        return tuple(BAXTER_ARM_JOINTS)
-    if space == "task" and n_dof <= len(TASK_SPACE_NAMES):
-        return TASK_SPACE_NAMES[:n_dof]
-    if names is not None and len(names) == n_dof:
-        return tuple(str(name) for name in names)
-    return tuple(f"dof{j}" for j in range(n_dof))
+def dof_keys(names: Sequence[str]) -> tuple[str, ...]:
+    """Entity-path names of the DOFs named ``names`` (a DemoSet's, Trajectory's or model's):
+    Baxter's arm joints without their arm prefix (``left_s0`` -> ``s0``,
+    :data:`envs.robot.ARM_JOINT_SHORT_NAMES`) when that keeps every name distinct, else the
+    names as they are (``x y z`` in task space)."""
+    from envs.robot import ARM_JOINT_SHORT_NAMES
+
+    names = tuple(str(name) for name in names)
+    short = tuple(name.split("_", 1)[1] if name.startswith(("left_", "right_"))
+                  and name.split("_", 1)[1] in ARM_JOINT_SHORT_NAMES else name for name in names)
+    return short if len(set(short)) == len(short) else names
 
 
-def _check_space(space: str) -> None:
-    if space not in ("joint", "task"):
-        raise ValueError(f"space must be 'joint' or 'task', got {space!r}")
+def tracking_joint_keys(n: int) -> tuple[str, ...]:
+    """Entity-path names of the ``n`` joint columns of a tracking series (which stores no
+    names): Baxter's arm joints ``s0`` ... ``w2`` for 7 columns, else ``dof<j>``."""
+    from envs.robot import ARM_JOINT_SHORT_NAMES
+
+    return ARM_JOINT_SHORT_NAMES if n == len(ARM_JOINT_SHORT_NAMES) else tuple(f"dof{j}" for j in range(n))
 
 
 # ---------------------------------------------------------------------------------- model maths
@@ -274,116 +253,6 @@ def forcing_data(model: Any, demos: DemoSet | None) -> list[tuple[np.ndarray, np
     return data
 
 
-# ---------------------------------------------------------------------------------- scene geometry
-def _rgba_u8(rgba: np.ndarray) -> np.ndarray:
-    """RGBA floats in [0, 1] (n, 4) as uint8."""
-    return np.clip(np.round(np.asarray(rgba) * 255.0), 0, 255).astype(np.uint8)
-
-
-def _xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
-    """MuJoCo quaternions (..., 4, w x y z) in rerun's order (x y z w)."""
-    return np.asarray(quat_wxyz)[..., [1, 2, 3, 0]]
-
-
-def _rotate(quat_wxyz: np.ndarray, vectors: np.ndarray) -> np.ndarray:
-    """Rotate vectors (n, 3) by unit quaternions (n, 4, w x y z)."""
-    w = quat_wxyz[:, :1]
-    axis = quat_wxyz[:, 1:]
-    t = 2.0 * np.cross(axis, vectors)
-    return vectors + w * t + np.cross(axis, t)
-
-
-def _geom_colors(model: mujoco.MjModel, geoms: np.ndarray) -> np.ndarray:
-    """Colours (n, 4) uint8 of geoms: ``geom_rgba``, or the material's where the geom keeps the
-    default grey (0.5, 0.5, 0.5, 1)."""
-    rgba = np.array(model.geom_rgba[geoms], dtype=float)
-    matid = model.geom_matid[geoms]
-    default = np.all(np.isclose(rgba, [0.5, 0.5, 0.5, 1.0]), axis=1)
-    use_material = (matid >= 0) & default
-    if np.any(use_material):
-        rgba[use_material] = model.mat_rgba[matid[use_material]]
-    return _rgba_u8(rgba)
-
-
-def geom_archetypes(model: mujoco.MjModel, geoms: np.ndarray) -> dict[str, Any]:
-    """Rerun archetypes of the geoms ``geoms`` (indices, all of one body) in the body frame, by
-    entity name: ``boxes`` (boxes, planes as flat boxes, meshes/height fields/SDFs as their
-    bounding boxes), ``ellipsoids`` (ellipsoids, spheres), ``capsules``, ``cylinders``."""
-    import mujoco
-
-    g = mujoco.mjtGeom
-    types = model.geom_type[geoms]
-    size = np.array(model.geom_size[geoms], dtype=float)
-    pos = np.array(model.geom_pos[geoms], dtype=float)
-    quat = np.array(model.geom_quat[geoms], dtype=float)
-    colors = _geom_colors(model, geoms)
-    out: dict[str, Any] = {}
-
-    box = types == int(g.mjGEOM_BOX)
-    plane = types == int(g.mjGEOM_PLANE)
-    other = np.isin(types, [int(g.mjGEOM_MESH), int(g.mjGEOM_HFIELD), int(g.mjGEOM_SDF)])
-    half = np.where(box[:, None], size, 0.0)
-    centre = pos.copy()
-    if np.any(plane):
-        extent = np.where(size[:, :2] > 0, size[:, :2], _PLANE_HALF_SIZE)
-        half[plane] = np.column_stack([extent[plane], np.full(int(plane.sum()), _PLANE_HALF_THICKNESS)])
-        centre[plane] -= _rotate(quat[plane], np.tile([0.0, 0.0, _PLANE_HALF_THICKNESS], (int(plane.sum()), 1)))
-    if np.any(other):
-        aabb = np.array(model.geom_aabb[geoms][other], dtype=float)
-        half[other] = aabb[:, 3:]
-        centre[other] += _rotate(quat[other], aabb[:, :3])
-    boxes = box | plane | other
-    if np.any(boxes):
-        out["boxes"] = rr.Boxes3D(half_sizes=half[boxes], centers=centre[boxes], quaternions=_xyzw(quat[boxes]),
-                                  colors=colors[boxes], fill_mode="solid")
-
-    sphere = types == int(g.mjGEOM_SPHERE)
-    ellipsoid = types == int(g.mjGEOM_ELLIPSOID)
-    round_ = sphere | ellipsoid
-    if np.any(round_):
-        radii = np.where(sphere[:, None], size[:, :1], size)
-        out["ellipsoids"] = rr.Ellipsoids3D(half_sizes=radii[round_], centers=pos[round_],
-                                            quaternions=_xyzw(quat[round_]), colors=colors[round_],
-                                            fill_mode="solid")
-
-    capsule = types == int(g.mjGEOM_CAPSULE)
-    if np.any(capsule):
-        axis = np.column_stack([np.zeros((int(capsule.sum()), 2)), size[capsule, 1]])
-        out["capsules"] = rr.Capsules3D(lengths=2.0 * size[capsule, 1], radii=size[capsule, 0],
-                                        translations=pos[capsule] - _rotate(quat[capsule], axis),
-                                        quaternions=_xyzw(quat[capsule]), colors=colors[capsule],
-                                        fill_mode="solid")
-
-    cylinder = types == int(g.mjGEOM_CYLINDER)
-    if np.any(cylinder):
-        out["cylinders"] = rr.Cylinders3D(lengths=2.0 * size[cylinder, 1], radii=size[cylinder, 0],
-                                          centers=pos[cylinder], quaternions=_xyzw(quat[cylinder]),
-                                          colors=colors[cylinder], fill_mode="solid")
-    return out
-
-
-def visible_geoms_by_body(model: mujoco.MjModel) -> dict[int, np.ndarray]:
-    """Indices of the drawn geoms (visual groups 0-2, alpha > 0) of each body that has any."""
-    visible = (model.geom_rgba[:, 3] > 0) & np.isin(model.geom_group, _VISIBLE_GROUPS)
-    bodies = model.geom_bodyid
-    return {int(b): np.flatnonzero(visible & (bodies == b)) for b in np.unique(bodies[visible])}
-
-
-def _name(model: mujoco.MjModel, kind: Any, index: int, prefix: str) -> str:
-    import mujoco
-
-    return mujoco.mj_id2name(model, kind, index) or f"{prefix}{index}"
-
-
-def _rest_poses(model: mujoco.MjModel) -> tuple[np.ndarray, np.ndarray]:
-    """Body positions (nbody, 3) and orientations (nbody, 4, w x y z) at ``qpos0``."""
-    import mujoco
-
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    return data.xpos.copy(), data.xquat.copy()
-
-
 def decimation_stride(t: np.ndarray, max_rate: float) -> int:
     """Every how many samples of times ``t`` (s) to keep so that at most ``max_rate`` Hz remain."""
     if t.size < 2 or max_rate <= 0:
@@ -422,8 +291,9 @@ class RunRecording:
     path : str or PathLike, optional
         Write an ``.rrd`` file there (atomically, on :meth:`close`).
     spawn : bool
-        Also start (or connect to) a rerun viewer on port :data:`VIEWER_PORT`, if one can open a
-        window; otherwise warn on stderr and go on.
+        Also start (or connect to) a rerun viewer on port :data:`cli.rerun_viewer.VIEWER_PORT`,
+        if one can open a window (:func:`cli.rerun_viewer.spawn_viewer`); otherwise warn on
+        stderr and go on.
     application_id : str
         The rerun application id (the viewer keeps one blueprint per application).
     recording_name : str, optional
@@ -451,7 +321,6 @@ class RunRecording:
         self._rec: rr.RecordingStream | None = None
         self._closed = False
         self._dirty = False
-        self._names: dict[tuple[int, str], tuple[str, ...]] = {}
         self._demo_dofs: tuple[str, ...] = ()
         self._trajectories: dict[str, tuple[tuple[str, ...], str]] = {}
         self._model_dofs: tuple[str, ...] = ()
@@ -471,7 +340,7 @@ class RunRecording:
             self.path = self._file.path
             self._finalizer = weakref.finalize(self, self._file.discard)
             sinks.append(rr.FileSink(str(self._file.tmp)))
-        url = self._spawn_viewer(rec) if spawn else None
+        url = spawn_viewer(rec, path=self.path, warn=self._viewer_warning) if spawn else None
         if url is not None:
             sinks.append(rr.GrpcSink(url))
         if not sinks:                                   # spawn only, and no viewer: a no-op
@@ -493,33 +362,6 @@ class RunRecording:
         """A one-line warning about the viewer, unless :attr:`quiet`."""
         if not self.quiet:
             _warn(message)
-
-    def _spawn_viewer(self, rec: rr.RecordingStream, port: int = VIEWER_PORT) -> str | None:
-        """Start a viewer (or find one on ``port``); its gRPC URL, or None with a warning."""
-        if not _display_available():
-            if self.path is None:
-                self._viewer_warning("no viewer can start here (no display); "
-                                     "pass --rerun FILE.rrd to keep a recording")
-            else:
-                self._viewer_warning(f"no display (DISPLAY/WAYLAND_DISPLAY unset): not starting the rerun "
-                                     f"viewer; open the recording with `rerun {self.path}` on a machine "
-                                     "with a display")
-            return None
-        executable = _viewer_executable()
-        if executable is None:
-            self._viewer_warning("the rerun viewer executable was not found (pip install rerun-sdk): no viewer")
-            return None
-        try:
-            rr.spawn(port=port, connect=False, executable_path=executable, hide_welcome_screen=True,
-                     recording=rec)
-        except Exception as exc:                       # any failure: go on without a viewer
-            self._viewer_warning(
-                f"could not start the rerun viewer ({str(exc).splitlines()[0] if str(exc) else exc!r})")
-            return None
-        if not _port_open(port):
-            self._viewer_warning(f"the rerun viewer did not start (nothing listens on port {port}): no viewer")
-            return None
-        return f"rerun+http://127.0.0.1:{port}/proxy"
 
     def close(self) -> None:
         """Send the default blueprint (if anything was logged since the last one), flush, finish
@@ -585,24 +427,15 @@ class RunRecording:
         self._rec.log(entity, rr.SeriesLines(colors=list(colors), names=list(names),
                                              widths=list(widths) if widths is not None else None), static=True)
 
-    def _keys(self, n_dof: int, space: str, names: Sequence[str] | None = None) -> tuple[str, ...]:
-        """DOF names, remembered per (n_dof, space) so trajectories match the demonstrations."""
-        if names is None and (n_dof, space) in self._names:
-            return self._names[(n_dof, space)]
-        keys = dof_keys(n_dof, space, names)
-        self._names.setdefault((n_dof, space), keys)
-        return keys
-
     # ------------------------------------------------------------------ demonstrations
-    def log_demos(self, demos: DemoSet, *, space: str = "joint") -> None:
-        """Each demonstration's positions over its own time (``demos/<dof>/demo<i>``); in task
-        space with 3 DOF also their 3-D paths (``demos/path``). ``space``: "joint" (rad) or
-        "task" (m, x y z, base frame)."""
-        _check_space(space)
+    def log_demos(self, demos: DemoSet) -> None:
+        """Each demonstration's positions over its own time (``demos/<dof>/demo<i>``); for a
+        task-space set (``demos.space``, m, base frame) of 3 DOF also their 3-D paths
+        (``demos/path``)."""
         if self._rec is None:
             return
         start = time.perf_counter()
-        keys = self._keys(demos.n_dof, space, demos.names)
+        keys = dof_keys(demos.names)
         for i, (t, q) in enumerate(zip(demos.times, demos.positions, strict=True)):
             index = [_duration("time", t - t[0])]
             color = PALETTE[i % len(PALETTE)]
@@ -610,7 +443,7 @@ class RunRecording:
                 entity = f"demos/{_part(key)}/demo{i}"
                 self._scalars(entity, index, q[:, j])
                 self._style(entity, [color], [f"demo {i}"])
-        if space == "task" and demos.n_dof == 3:
+        if demos.space == "task" and demos.n_dof == 3:
             self._rec.log("demos/path", rr.LineStrips3D(
                 demos.positions, radii=0.002, colors=[PALETTE[i % len(PALETTE)] for i in range(demos.n_demos)],
                 labels=[f"demo {i}" for i in range(demos.n_demos)]), static=True)
@@ -626,8 +459,7 @@ class RunRecording:
         if self._rec is None:
             return
         start = time.perf_counter()
-        space = next((s for (n, s) in self._names if n == model.n_dof_), "joint")
-        keys = self._keys(model.n_dof_, space, getattr(model, "names_", None))
+        keys = dof_keys(model.names_)
         duration = float(model.duration_)
         for i, (u, f) in enumerate(forcing_data(model, demos)):
             self._model_data(keys, i, u, f, duration)
@@ -690,16 +522,16 @@ class RunRecording:
         return "\n".join(lines)
 
     # ------------------------------------------------------------------ trajectories
-    def log_trajectory(self, name: str, trajectory: Trajectory, *, space: str = "joint",
+    def log_trajectory(self, name: str, trajectory: Trajectory, *,
                        max_rate: float | None = TRAJECTORY_MAX_RATE) -> None:
         """A reproduced or retargeted trajectory: positions per DOF, velocities and accelerations
         (``trajectories/<name>/...``), at most ``max_rate`` Hz (None: every sample; the last
-        sample is always kept); in task space with 3 DOF also its 3-D path."""
-        _check_space(space)
+        sample is always kept); for a task-space trajectory (``trajectory.space``) of 3 DOF also
+        its 3-D path."""
         if self._rec is None:
             return
         start = time.perf_counter()
-        keys = self._keys(trajectory.n_dof, space)
+        keys = dof_keys(trajectory.names)
         root = f"trajectories/{_part(name)}"
         order = list(self._trajectories).index(name) if name in self._trajectories else len(self._trajectories)
         color = TRAJECTORY_COLORS[order % len(TRAJECTORY_COLORS)]
@@ -714,11 +546,11 @@ class RunRecording:
         for field, values in (("qd", qd), ("qdd", qdd)):
             self._scalars(f"{root}/{field}", index, values)
             self._style(f"{root}/{field}", joint_colors, [f"{field} {key}" for key in keys])
-        if space == "task" and trajectory.n_dof == 3:
+        if trajectory.space == "task" and trajectory.n_dof == 3:
             self._rec.log(f"{root}/path", rr.LineStrips3D([q], radii=0.002, colors=[color],
                                                           labels=[name]), static=True)
             self._paths3d.append(f"{root}/path")
-        self._trajectories[name] = (keys, space)
+        self._trajectories[name] = (keys, trajectory.space)
         self._timed(start)
 
     # ------------------------------------------------------------------ tracking
@@ -734,7 +566,7 @@ class RunRecording:
         index = [_duration("time", t)]
         q = np.asarray(series["q"], dtype=float) if "q" in series else None
         n = q.shape[1] if q is not None else np.asarray(series["error"]).shape[1]
-        joints = dof_keys(n, "joint")
+        joints = tracking_joint_keys(n)
         colors = [PALETTE[j % len(PALETTE)] for j in range(n)]
         logged: dict[str, Any] = {"joints": joints, "fields": [], "extra": []}
         for field in ("q", "q_ref", "error"):
@@ -792,7 +624,7 @@ class RunRecording:
             keep = slice(None, None, decimation_stride(scene_t, max_rate))
             scene_t, body_pos, body_quat = scene_t[keep], body_pos[keep], body_quat[keep]
         else:
-            rest_pos, rest_quat = _rest_poses(model)
+            rest_pos, rest_quat = rest_poses(model)
             body_pos, body_quat = rest_pos[None], rest_quat[None]
         self._log_bodies(root, model, scene_t, body_pos, body_quat)
         self._log_tool(root, series, scene_t)
@@ -815,8 +647,8 @@ class RunRecording:
 
         index = [_duration("time", scene_t)] if scene_t.size else []
         for body, geoms in visible_geoms_by_body(model).items():
-            entity = f"{root}/bodies/{_part(_name(model, mujoco.mjtObj.mjOBJ_BODY, body, 'body'))}"
-            pos, quat = body_pos[:, body], _xyzw(body_quat[:, body])
+            entity = f"{root}/bodies/{_part(object_name(model, mujoco.mjtObj.mjOBJ_BODY, body, 'body'))}"
+            pos, quat = body_pos[:, body], xyzw(body_quat[:, body])
             moving = pos.shape[0] > 1 and (np.ptp(pos, axis=0).max() > 1e-9 or np.ptp(quat, axis=0).max() > 1e-9)
             if moving:
                 rr.send_columns(entity, indexes=index,

@@ -54,8 +54,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from dmp_pipeline import DemoSet, Trajectory
-from dmp_pipeline._npz import atomic_output
-from dmp_pipeline.demos import TASK_SPACE_NAMES
+from dmp_pipeline.atomic import atomic_output
 from dmp_pipeline.errors import InvalidInputError
 
 from . import artifacts
@@ -248,7 +247,7 @@ class _Canvas:
 
 
 def _save_png_atomic(fig: Figure, path: Path, dpi: int) -> None:
-    """Write ``fig`` as a PNG to ``path`` atomically (:func:`dmp_pipeline._npz.atomic_output`)."""
+    """Write ``fig`` as a PNG to ``path`` atomically (:func:`dmp_pipeline.atomic.atomic_output`)."""
     with atomic_output(path) as handle:
         fig.savefig(handle, format="png", dpi=dpi)
 
@@ -311,11 +310,6 @@ def _joint_names(n: int) -> tuple[str, ...]:
     from envs.robot import JOINT_NAMES
 
     return tuple(JOINT_NAMES) if n == len(JOINT_NAMES) else tuple(f"joint{k}" for k in range(n))
-
-
-def _dof_unit(name: str) -> str:
-    """``"m"`` for a task-space DOF (x, y, z), else ``"rad"``."""
-    return "m" if name in TASK_SPACE_NAMES else "rad"
 
 
 def _finite_rows(values: np.ndarray) -> bool:
@@ -435,11 +429,11 @@ def fig_nn(canvas: _Canvas, run: RunContents, case: str) -> Figure:
 
 
 # ----------------------------------------------------------------------------- Figs. 10-11: motion model
-def _dof_ylabel(names: Sequence[str], j: int) -> str | None:
-    """y label of panel ``j`` (first column only): position and unit of the DOF."""
+def _dof_ylabel(space: str, j: int) -> str | None:
+    """y label of panel ``j`` (first column only): position (m) in task space, else joint angle (rad)."""
     if j % 4:
         return None
-    return "position (m)" if _dof_unit(names[j]) == "m" else "joint angle (rad)"
+    return "position (m)" if space == "task" else "joint angle (rad)"
 
 
 def fig_reproduction(canvas: _Canvas, run: RunContents, demos: DemoSet, reproduction: Trajectory | None) -> Figure:
@@ -453,7 +447,7 @@ def fig_reproduction(canvas: _Canvas, run: RunContents, demos: DemoSet, reproduc
             demo_line, = ax.plot(t - t[0], q[:, j], color="0.6", linewidth=0.8)
         if reproduction is not None:
             repro_line, = ax.plot(reproduction.t, reproduction.q[:, j], color="tab:blue", linewidth=2.0)
-        _style(ax, names[j], "time (s)", _dof_ylabel(names, j))
+        _style(ax, names[j], "time (s)", _dof_ylabel(demos.space, j))
     handles = [demo_line] + ([repro_line] if repro_line is not None else [])
     labels = [f"demonstrations ({demos.n_demos})"] + (["reproduction"] if repro_line is not None else [])
     _legend(fig, legend_ax, handles, labels)
@@ -462,9 +456,9 @@ def fig_reproduction(canvas: _Canvas, run: RunContents, demos: DemoSet, reproduc
 
 
 def fig_generalisation(canvas: _Canvas, run: RunContents, reproduction: Trajectory,
-                       retargets: Mapping[str, Trajectory], names: Sequence[str]) -> Figure:
-    """Fig. 11: per DOF, the reproduction and each retargeted trajectory against time (s), the
-    end point (the goal the rollout converges to) of each marked."""
+                       retargets: Mapping[str, Trajectory], names: Sequence[str], space: str) -> Figure:
+    """Fig. 11: per DOF (``names``, in ``space``: rad or m), the reproduction and each retargeted
+    trajectory against time (s), the end point (the goal the rollout converges to) of each marked."""
     from matplotlib.lines import Line2D
 
     fig, axes, legend_ax = _panel_grid(canvas, reproduction.n_dof)
@@ -484,7 +478,7 @@ def fig_generalisation(canvas: _Canvas, run: RunContents, reproduction: Trajecto
             if j == 0:
                 handles.append(line)
                 labels.append(name)
-        _style(ax, names[j], "time (s)", _dof_ylabel(names, j))
+        _style(ax, names[j], "time (s)", _dof_ylabel(space, j))
         if j == 0 and goal_marker is not None:
             marker = Line2D([], [], marker="o", markersize=5, color="white", markeredgecolor="black",
                                        markeredgewidth=0.6, linestyle="none")
@@ -618,22 +612,26 @@ def _figure_plan(run: RunContents, canvas: _Canvas) -> list[tuple[str, Callable[
     retargets = {name: traj for name, traj in run.trajectories.items()
                  if name.startswith("retarget") and reference is not None and traj.n_dof == reference.n_dof}
     if reference is not None and retargets:
-        names = run.demos.names if run.demos is not None and run.demos.n_dof == reference.n_dof \
-            else _joint_names(reference.n_dof)
+        same = run.demos is not None and run.demos.n_dof == reference.n_dof
+        names = run.demos.names if same else reference.names
+        space = run.demos.space if same else reference.space
         plan.append(("fig11_generalisation.png",
-                     lambda: fig_generalisation(canvas, run, reference, retargets, names)))
+                     lambda: fig_generalisation(canvas, run, reference, retargets, names, space)))
     if run.task == "draw" and (_ink_cases(run) or _is_task_space(run)):
-        plan.append(("fig15_drawing.png", lambda: fig_drawing(canvas, run, _task_space(reproduction))))
+        plan.append(("fig15_drawing.png", lambda: fig_drawing(canvas, run, _task_space(run, reproduction))))
     return plan
 
 
 def _is_task_space(run: RunContents) -> bool:
-    """Whether the demonstrations are tool-point paths x, y, z (m)."""
-    return run.demos is not None and run.demos.n_dof == 3 and tuple(run.demos.names) == TASK_SPACE_NAMES
+    """Whether the demonstrations are 3-D tool-point paths (their ``space`` is ``"task"``; x, y, z in m)."""
+    return run.demos is not None and run.demos.space == "task" and run.demos.n_dof == 3
 
 
-def _task_space(trajectory: Trajectory | None) -> Trajectory | None:
-    return trajectory if trajectory is not None and trajectory.n_dof == 3 else None
+def _task_space(run: RunContents, reproduction: Trajectory | None) -> Trajectory | None:
+    """The reproduction as a 3-D tool-point path, if the run's demonstrations are one: it is a
+    rollout of the model fitted to them, in their space (this also holds for a version-1
+    trajectory file, which stored no space)."""
+    return reproduction if reproduction is not None and _is_task_space(run) and reproduction.n_dof == 3 else None
 
 
 def make_report(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = None, *,

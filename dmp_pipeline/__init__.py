@@ -3,6 +3,13 @@
 Public API::
 
     from dmp_pipeline import DemoSet, GMMDMP, LWRDMP, Trajectory
+
+Modules: :mod:`~dmp_pipeline.demos` (DemoSet), :mod:`~dmp_pipeline.readers` (CSV and LASA
+readers), :mod:`~dmp_pipeline.trajectory` (Trajectory; the DOF spaces ``"joint"``/``"task"``
+and names that DemoSet, Trajectory and the models carry), :mod:`~dmp_pipeline.models`
+(GMM-DMP, LWR-DMP), :mod:`~dmp_pipeline.dmp`, :mod:`~dmp_pipeline.gmm`, :mod:`~dmp_pipeline.gmr`
+(the maths), :mod:`~dmp_pipeline.atomic` (atomic output files) and
+:mod:`~dmp_pipeline.npz_format` (versioned ``.npz`` files).
 """
 
 from .demos import DemoSet

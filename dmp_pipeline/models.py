@@ -26,6 +26,9 @@ Shared behaviour (:class:`DMPModel`):
   flagged in ``unit_scaling_``; a new goal moves them (the spring still
   converges to it) but does not rescale their excursion.
 * Rollout defaults: the demonstrations' mean start, mean goal and mean duration.
+* The model keeps the demonstrations' DOF names (``names_``) and space (``space_``,
+  ``"joint"`` or ``"task"``, see :mod:`dmp_pipeline.trajectory`); every rollout is a
+  :class:`Trajectory` with them.
 * **Terminal correction** (``terminal_correction=True``, default). Eq. (4)
   converges to the goal only asymptotically: at t = duration the raw rollout
   is off by whatever the forcing-term fit leaves (measured: 0.3-4 mrad on
@@ -36,6 +39,32 @@ Shared behaviour (:class:`DMPModel`):
   velocity is what eq. (4) leaves, ~1e-3 of the peak); see
   :func:`dmp_pipeline.dmp.integrate`.
   Set ``terminal_correction=False`` for eq. (4) alone.
+
+``.npz`` schema (``format = "baxter-lfd/dmp-model"``, ``version = 2``), written by
+:meth:`DMPModel.save`:
+
+================== ======================== ==================================================
+key                dtype / shape            meaning
+================== ======================== ==================================================
+``kind``           str ()                   class name, ``"GMMDMP"`` or ``"LWRDMP"``
+``params``         str ()                   JSON of the hyper-parameters (``get_params()``)
+``names``          str (n_dof,)             DOF names
+``space``          str ()                   ``"joint"`` or ``"task"``
+``start``          float64 (n_dof,)         mean demonstrated start (rad or m)
+``goal``           float64 (n_dof,)         mean demonstrated goal (rad or m)
+``duration``       float64 ()               mean demonstrated duration (s)
+``unit_scaling``   bool (n_dof,)            DOFs under the unit-scaling rule
+GMMDMP             see :meth:`GMMDMP._learned_arrays`: ``n_components`` int (n_dof,),
+                   ``weights`` (n_dof, K_max), ``means`` (n_dof, K_max, 2), ``covariances``
+                   (n_dof, K_max, 2, 2) (beyond a DOF's K: weight 0, identity covariance),
+                   ``bic`` (n_dof, max_components), ``log_likelihood`` (n_dof,), ``converged``
+                   bool (n_dof,)
+LWRDMP             ``centres``, ``widths`` (n_basis,), ``weights``, ``spread`` (n_basis, n_dof)
+================== ======================== ==================================================
+
+Version 1 files (no ``space``) still load, with the space of
+:func:`dmp_pipeline.trajectory.version1_space`: ``"task"`` if the names are exactly
+``x, y, z`` or ``x, y``, else ``"joint"``.
 """
 
 from __future__ import annotations
@@ -46,16 +75,16 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from ._npz import load_npz_checked, require_keys, save_npz_atomic
 from .demos import DemoSet
 from .dmp import DMPParameters, forcing_targets, integrate, phase
 from .errors import InvalidInputError, NotFittedError
 from .gmm import bic_score, fit_gmm, fit_gmm_bic
 from .gmr import gmr_batch, gmr_mean_batch
-from .trajectory import Trajectory
+from .npz_format import load_npz_checked, require_keys, save_npz_atomic
+from .trajectory import Trajectory, check_space, version1_space
 
 MODEL_FORMAT = "baxter-lfd/dmp-model"
-MODEL_VERSION = 1
+MODEL_VERSION = 2
 
 
 def _positive(name: str, value, *, integer: bool = False, allow_none: bool = False):
@@ -144,6 +173,7 @@ class DMPModel:
             raise InvalidInputError("forcing targets are not finite: check the demonstrations")
         self.n_dof_ = demos.n_dof
         self.names_ = tuple(demos.names)
+        self.space_ = demos.space
         self.start_ = demos.starts.mean(axis=0)
         self.goal_ = demos.goals.mean(axis=0)
         self.duration_ = float(demos.durations.mean())
@@ -207,7 +237,8 @@ class DMPModel:
         Returns
         -------
         Trajectory
-            ``t`` (T,), ``q``, ``qd``, ``qdd`` (T, n_dof), starting at rest at ``start``.
+            ``t`` (T,), ``q``, ``qd``, ``qdd`` (T, n_dof), starting at rest at ``start``, with
+            the model's ``names_`` and ``space_``.
         """
         self._check_fitted()
         start = self._vector("start", start, self.start_)
@@ -221,7 +252,7 @@ class DMPModel:
         forcing_mean = self._predict_forcing_mean(phase(t, duration, params.alpha1))
         q, qd, qdd = integrate(t, start, goal, duration, params, scale, forcing_mean,
                                terminal_correction=bool(self.terminal_correction))
-        return Trajectory(t, q, qd, qdd)
+        return Trajectory(t, q, qd, qdd, names=self.names_, space=self.space_)
 
     # ------------------------------------------------------------------ files
     def _learned_arrays(self) -> dict[str, np.ndarray]:  # pragma: no cover
@@ -231,18 +262,14 @@ class DMPModel:
         raise NotImplementedError
 
     def save(self, path: str | os.PathLike) -> None:
-        """Write the fitted model to ``path`` (``.npz``, atomically).
-
-        Schema (``format = "baxter-lfd/dmp-model"``, ``version = 1``): ``kind``
-        (class name), ``params`` (JSON of the hyper-parameters), ``names``,
-        ``start``, ``goal``, ``duration``, ``unit_scaling`` and the learned
-        forcing-term arrays of the subclass.
-        """
+        """Write the fitted model to ``path`` (``.npz``, the schema of the module docstring),
+        atomically."""
         self._check_fitted()
         arrays = {
             "kind": np.array(type(self).__name__),
             "params": np.array(json.dumps(self.get_params())),
             "names": np.array(self.names_, dtype=str),
+            "space": np.array(self.space_),
             "start": self.start_, "goal": self.goal_,
             "duration": np.array(self.duration_),
             "unit_scaling": self.unit_scaling_,
@@ -254,11 +281,13 @@ class DMPModel:
     def load(cls, path: str | os.PathLike) -> DMPModel:
         """Read a model written by :meth:`save` (``GMMDMP.load`` or ``LWRDMP.load``).
 
-        Called on :class:`DMPModel` itself it returns whichever kind the file holds.
+        Called on :class:`DMPModel` itself it returns whichever kind the file holds. Version 1
+        and 2 files load (see the module docstring).
         """
         arrays = load_npz_checked(path, MODEL_FORMAT, MODEL_VERSION)
+        version = int(arrays["version"])
         require_keys(arrays, ["kind", "params", "names", "start", "goal", "duration",
-                              "unit_scaling"], path)
+                              "unit_scaling"] + (["space"] if version >= 2 else []), path)
         kinds = {klass.__name__: klass for klass in (GMMDMP, LWRDMP)}
         kind = str(arrays["kind"])
         if kind not in kinds:
@@ -269,8 +298,10 @@ class DMPModel:
         try:
             model = klass(**json.loads(str(arrays["params"])))
             model._validate_params()
-            model.names_ = tuple(str(n) for n in arrays["names"])
+            model.names_ = tuple(str(n) for n in np.atleast_1d(arrays["names"]))
             model.n_dof_ = len(model.names_)
+            model.space_ = (check_space(str(arrays["space"])) if version >= 2
+                            else version1_space(model.names_))
             model.start_ = np.asarray(arrays["start"], float)
             model.goal_ = np.asarray(arrays["goal"], float)
             model.duration_ = float(arrays["duration"])
@@ -325,6 +356,7 @@ class GMMDMP(DMPModel):
     log_likelihood_ : ndarray (n_dof,)
     converged_ : ndarray (n_dof,) bool
     start_, goal_ : ndarray (n_dof,); duration_ : float; unit_scaling_ : ndarray (n_dof,) bool
+    names_ : tuple of str (n_dof,); space_ : "joint" or "task" (from the demonstrations)
     phase_data_ (N,), forcing_data_ (N, n_dof), demo_index_ (N,) : the training data of eq. (5).
     """
 
@@ -474,6 +506,7 @@ class LWRDMP(DMPModel):
     centres_, widths_ : ndarray (n_basis,)
     weights_ : ndarray (n_basis, n_dof)  gamma_i of eq. (6)
     spread_ : ndarray (n_basis, n_dof)   locally weighted residual variance per basis
+    start_, goal_, duration_, unit_scaling_, names_, space_ : as for :class:`GMMDMP`
     """
 
     def __init__(self, n_basis: int = 50, *, width: float = 2.0, l1: float = 25.0,

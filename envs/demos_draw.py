@@ -50,7 +50,7 @@ import mujoco
 import numpy as np
 
 from dmp_pipeline import DemoSet
-from dmp_pipeline.demos import TASK_SPACE_NAMES
+from dmp_pipeline.trajectory import TASK_SPACE_NAMES
 
 from .draw import BaxterDrawEnv
 from .kinesthetic import Recording, guide
@@ -301,7 +301,7 @@ def draw_demonstrations(n: int = 5, seed: int | np.random.Generator = 0, *,
 
     Both at 100 Hz with the same times (s, from 0). ``joint_demos``: 7 DOF, rad, names
     ``left_s0`` .. ``left_w2``, with encoder noise. ``task_demos``: 3 DOF, the tool point's
-    x, y, z in m, base frame, names ``x, y, z`` (the pen tip is
+    x, y, z in m, base frame, names ``x, y, z``, space ``"task"`` (the pen tip is
     :data:`~envs.tasks.draw.PEN_LENGTH` below it). ``tool_source`` picks where the tool
     positions come from:
 
@@ -321,9 +321,10 @@ def draw_demonstrations(n: int = 5, seed: int | np.random.Generator = 0, *,
         raise ValueError(f"tool_source must be 'kinematics' or 'encoders', got {tool_source!r}")
     demos = record_drawings(n, seed, config=config, env=env, progress=progress)
     times = [d.recording.t for d in demos]
-    joints = DemoSet.from_arrays([d.recording.q for d in demos], times=times, names=JOINT_NAMES)
+    joints = DemoSet.from_arrays([d.recording.q for d in demos], times=times, names=JOINT_NAMES,
+                                 space="joint")
     tools = [d.recording.tool if tool_source == "kinematics" else d.tool_encoders for d in demos]
-    return joints, DemoSet.from_arrays(tools, times=times, names=TASK_NAMES)
+    return joints, DemoSet.from_arrays(tools, times=times, names=TASK_NAMES, space="task")
 
 
 def lasa_draw_demonstrations(shape: str = "Sine", *, demos: list[int] | None = None,
@@ -339,7 +340,7 @@ def lasa_draw_demonstrations(shape: str = "Sine", *, demos: list[int] | None = N
     the shape's lateral extent is centred on ``centre[0]`` in x. ``z`` is the tool-point
     height (m), by default the drawing height: the pen tip 1 mm into the paper surface
     (:data:`~envs.tasks.draw.PAPER_Z`). Times are the dataset's (s).
-    Returns a 3-DOF :class:`DemoSet` (names ``x, y, z``, m, base frame).
+    Returns a 3-DOF task-space :class:`DemoSet` (names ``x, y, z``, m, base frame).
 
     Raises ``ValueError`` if the placed shape's pen-tip path would leave the paper.
     """
@@ -363,4 +364,4 @@ def lasa_draw_demonstrations(shape: str = "Sine", *, demos: list[int] | None = N
             raise ValueError(f"LASA shape {shape!r} placed with length {length} m does not fit on the "
                              "paper; pass a smaller length or another centre")
         positions.append(xyz)
-    return DemoSet.from_arrays(positions, times=raw.times, names=TASK_NAMES)
+    return DemoSet.from_arrays(positions, times=raw.times, names=TASK_NAMES, space="task")

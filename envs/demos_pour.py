@@ -288,4 +288,4 @@ def pour_demonstrations(n: int = 5, seed: int = 0, **kw) -> DemoSet:
     """
     demos = record_pours(n, seed, **kw)
     return DemoSet.from_arrays([d.recording.q for d in demos], times=[d.recording.t for d in demos],
-                               names=JOINT_NAMES)
+                               names=JOINT_NAMES, space="joint")

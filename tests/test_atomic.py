@@ -1,4 +1,4 @@
-"""The one atomic writer of every output file (dmp_pipeline._npz.atomic_output / AtomicFile):
+"""The one atomic writer of every output file (dmp_pipeline.atomic.atomic_output / AtomicFile):
 normal file mode (0o666 & ~umask, not mkstemp's 0600), nothing left behind on any exception,
 one-line errors that name the destination, never the temporary file."""
 
@@ -13,7 +13,8 @@ import pytest
 
 from cli import artifacts
 from dmp_pipeline import DemoSet, InvalidInputError, Trajectory
-from dmp_pipeline._npz import AtomicFile, atomic_output, load_npz_checked, save_npz_atomic
+from dmp_pipeline.atomic import AtomicFile, atomic_output
+from dmp_pipeline.npz_format import load_npz_checked, save_npz_atomic
 
 posix_only = pytest.mark.skipif(os.name != "posix", reason="POSIX file modes")
 

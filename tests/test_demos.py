@@ -1,4 +1,4 @@
-"""DemoSet: construction, Baxter CSV and LASA readers, files, derivative estimation."""
+"""DemoSet: construction, Baxter CSV and LASA readers, files (with their space), derivative estimation."""
 
 from __future__ import annotations
 
@@ -8,8 +8,16 @@ import numpy as np
 import pytest
 
 from dmp_pipeline import DemoSet, InvalidInputError, Trajectory
+from dmp_pipeline.demos import DEMOSET_FORMAT
+from dmp_pipeline.npz_format import save_npz_atomic
+from envs.robot import ARM_JOINT_SHORT_NAMES
 
 BAXTER_JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")
+LEFT_ARM = [f"left_{j}" for j in ARM_JOINT_SHORT_NAMES]
+
+
+def test_baxter_short_joint_names_live_in_the_robot_package():
+    assert ARM_JOINT_SHORT_NAMES == BAXTER_JOINTS
 
 
 # --------------------------------------------------------------------------- from_arrays
@@ -62,6 +70,82 @@ def test_equality():
     assert a != DemoSet.from_arrays([q], dt=0.01, names=["x", "y"])
     assert a != DemoSet.from_arrays([q], dt=0.01, savgol_window=13)
     assert a != DemoSet.from_arrays([q, q], dt=0.01)
+    assert a != DemoSet.from_arrays([q], dt=0.01, space="task", names=a.names)
+
+
+# --------------------------------------------------------------------------- space and DOF names
+def test_space_defaults_and_validation():
+    q = np.zeros((20, 3))
+    assert DemoSet.from_arrays([q], dt=0.1).space == "joint"
+    task = DemoSet.from_arrays([q], dt=0.1, space="task")
+    assert task.space == "task" and task.names == ("x", "y", "z")       # the default task-space names
+    assert DemoSet.from_arrays([q[:, :2]], dt=0.1, space="task").names == ("x", "y")
+    assert DemoSet.from_arrays([np.zeros((20, 4))], dt=0.1, space="task").names == ("dof0", "dof1", "dof2", "dof3")
+    # names x, y, z do not make a set task-space: only the space does
+    assert DemoSet.from_arrays([q], dt=0.1, names=("x", "y", "z")).space == "joint"
+    for bad in ("Task", "cartesian", None, 1):
+        with pytest.raises(InvalidInputError, match="space must be 'joint' or 'task'"):
+            DemoSet.from_arrays([q], dt=0.1, space=bad)
+
+
+def test_subset_and_kinematics_keep_names_and_space():
+    rng = np.random.default_rng(5)
+    demos = DemoSet.from_arrays([rng.normal(size=(30, 3))], dt=0.01, space="task")
+    assert demos.subset(["y"]).space == "task" and demos.subset(["y"]).names == ("y",)
+    (kin,) = demos.kinematics()
+    assert kin.space == "task" and kin.names == ("x", "y", "z")
+
+
+def test_task_space_set_round_trips_its_space(tmp_path):
+    rng = np.random.default_rng(6)
+    demos = DemoSet.from_arrays([rng.normal(size=(30, 3))], dt=0.01, names=("a", "b", "c"), space="task")
+    demos.save(tmp_path / "demos.npz")
+    with np.load(tmp_path / "demos.npz") as data:
+        assert int(data["version"]) == 2 and str(data["space"]) == "task"
+    loaded = DemoSet.load(tmp_path / "demos.npz")
+    assert loaded == demos and loaded.space == "task" and loaded.names == ("a", "b", "c")
+
+
+def save_version1(path, names, n_dof: int) -> None:
+    """A DemoSet file as version 1 wrote it: no ``space`` field."""
+    t = np.arange(20) * 0.1
+    save_npz_atomic(path, DEMOSET_FORMAT, 1, {
+        "n_demos": np.array(1, dtype=np.int64), "names": np.array(names, dtype=str),
+        "savgol": np.array([11, 3], dtype=np.int64), "t_0": t,
+        "q_0": np.column_stack([np.sin(t + k) for k in range(n_dof)])})
+
+
+@pytest.mark.parametrize("names, space", [
+    (("x", "y", "z"), "task"),                  # the drawing demonstrations
+    (("x", "y"), "task"),                       # LASA handwriting
+    (tuple(f"left_{j}" for j in BAXTER_JOINTS), "joint"),
+    (("y", "x", "z"), "joint"),                 # only exactly x, y, z or x, y
+    (("x", "y", "z", "w"), "joint"),
+    (("dof0", "dof1", "dof2"), "joint"),
+])
+def test_version1_files_load_by_the_documented_rule(tmp_path, names, space):
+    path = tmp_path / "v1.npz"
+    save_version1(path, names, len(names))
+    loaded = DemoSet.load(path)
+    assert loaded.space == space and loaded.names == names
+    loaded.save(path)                                             # rewritten as version 2
+    with np.load(path) as data:
+        assert int(data["version"]) == 2
+    assert DemoSet.load(path) == loaded
+
+
+def test_version2_file_without_space_is_corrupted(tmp_path):
+    path = tmp_path / "v2.npz"
+    save_version1(path, ("x", "y"), 2)
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files if k not in ("format", "version")}
+    save_npz_atomic(path, DEMOSET_FORMAT, 2, arrays)
+    with pytest.raises(InvalidInputError, match="field 'space' is missing"):
+        DemoSet.load(path)
+    arrays["space"] = np.array("cartesian")
+    save_npz_atomic(path, DEMOSET_FORMAT, 2, arrays)
+    with pytest.raises(InvalidInputError, match="corrupted demonstration file .*space must be"):
+        DemoSet.load(path)
 
 
 def test_subset_by_index_and_name():
@@ -131,15 +215,15 @@ def test_failed_save_keeps_the_old_file_and_leaves_no_temporary(tmp_path, monkey
 # --------------------------------------------------------------------------- Baxter joint_recorder CSV
 def test_from_csv_default_left_arm_all_joints(write_recorder_csv, recorder_rows):
     data = recorder_rows()
-    demos = DemoSet.from_csv(write_recorder_csv(data=data))
-    assert demos.names == tuple(f"left_{j}" for j in BAXTER_JOINTS)
+    demos = DemoSet.from_csv(write_recorder_csv(data=data), LEFT_ARM)
+    assert demos.names == tuple(f"left_{j}" for j in BAXTER_JOINTS) and demos.space == "joint"
     np.testing.assert_allclose(demos.positions[0], data[:, 1:8], atol=1e-11)
     np.testing.assert_allclose(demos.times[0], data[:, 0], atol=1e-12)
 
 
 def test_from_csv_right_arm_joint_subset(write_recorder_csv, recorder_rows, recorder_header):
     data = recorder_rows()
-    demos = DemoSet.from_csv(str(write_recorder_csv(data=data)), arm="right", joints=["s0", "e1"])
+    demos = DemoSet.from_csv(str(write_recorder_csv(data=data)), ["right_s0", "right_e1"])
     assert demos.names == ("right_s0", "right_e1")
     s0 = recorder_header.index("right_s0")
     e1 = recorder_header.index("right_e1")
@@ -152,7 +236,7 @@ def test_from_csv_full_column_names_and_several_files(write_recorder_csv, record
     first = recorder_rows(40)
     second = recorder_rows(55, offset=3.0)
     paths = [write_recorder_csv("a.csv", first), write_recorder_csv("b.csv", second)]
-    demos = DemoSet.from_csv(paths, joints=["left_w2", "right_gripper", "e0"])
+    demos = DemoSet.from_csv(paths, ["left_w2", "right_gripper", "left_e0"])
     assert demos.n_demos == 2
     assert demos.names == ("left_w2", "right_gripper", "left_e0")
     columns = [recorder_header.index(c) for c in demos.names]
@@ -165,7 +249,7 @@ def test_from_csv_tolerates_spaces_and_blank_lines(write_recorder_csv, recorder_
     data = recorder_rows(30)
     header = [f" {name} " for name in recorder_header]
     path = write_recorder_csv(data=data, header=header, extra_lines=["", ""])
-    demos = DemoSet.from_csv(path, joints=["s1"])
+    demos = DemoSet.from_csv(path, ["left_s1"])
     np.testing.assert_allclose(demos.positions[0][:, 0], data[:, 2], atol=1e-11)
 
 
@@ -173,7 +257,7 @@ def test_from_csv_tolerates_spaces_and_blank_lines(write_recorder_csv, recorder_
 def test_from_lasa_sine(lasa_sine):
     assert lasa_sine.n_demos == 7
     assert lasa_sine.n_dof == 2
-    assert lasa_sine.names == ("x", "y")
+    assert lasa_sine.names == ("x", "y") and lasa_sine.space == "task"
     assert all(q.shape == (1000, 2) for q in lasa_sine.positions)
     # all demonstrations end at the origin of the LASA frame (the attractor)
     np.testing.assert_allclose(lasa_sine.goals, 0.0, atol=1.0)

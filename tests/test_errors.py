@@ -11,6 +11,10 @@ import pytest
 from dmp_pipeline import GMMDMP, LWRDMP, DemoSet, DMPParameters, InvalidInputError, NotFittedError, gmm
 from dmp_pipeline.models import DMPModel
 from dmp_pipeline.synthetic import synthetic_demos
+from envs.robot import ARM_JOINT_SHORT_NAMES
+
+LEFT_ARM = [f"left_{j}" for j in ARM_JOINT_SHORT_NAMES]
+RIGHT_ARM = [f"right_{j}" for j in ARM_JOINT_SHORT_NAMES]
 
 T20 = np.arange(20) * 0.01
 Q20 = np.column_stack([np.sin(T20), np.cos(T20)])
@@ -131,26 +135,26 @@ def test_csv_missing_column(write_recorder_csv, recorder_header, recorder_rows):
     data = np.delete(recorder_rows(), recorder_header.index("left_e1"), axis=1)
     path = write_recorder_csv(header=header, data=data)
     with pytest.raises(InvalidInputError, match=r"column\(s\) left_e1 not in the CSV header"):
-        DemoSet.from_csv(path)
+        DemoSet.from_csv(path, LEFT_ARM)
     # the right arm is complete, so it still loads
-    assert DemoSet.from_csv(path, arm="right").n_dof == 7
+    assert DemoSet.from_csv(path, RIGHT_ARM).n_dof == 7
 
 
 def test_csv_missing_time_column(write_recorder_csv, recorder_header):
     header = ["stamp"] + recorder_header[1:]
     with pytest.raises(InvalidInputError, match="no 'time' column"):
-        DemoSet.from_csv(write_recorder_csv(header=header))
+        DemoSet.from_csv(write_recorder_csv(header=header), LEFT_ARM)
 
 
 def test_csv_missing_file(tmp_path):
     with pytest.raises(InvalidInputError, match="no such file"):
-        DemoSet.from_csv(tmp_path / "absent.csv")
+        DemoSet.from_csv(tmp_path / "absent.csv", LEFT_ARM)
 
 
 def test_csv_missing_file_among_several(write_recorder_csv, tmp_path):
     good = write_recorder_csv()
     with pytest.raises(InvalidInputError, match=r"absent\.csv: no such file"):
-        DemoSet.from_csv([good, tmp_path / "absent.csv"])
+        DemoSet.from_csv([good, tmp_path / "absent.csv"], LEFT_ARM)
 
 
 @pytest.mark.parametrize("line, reason", [
@@ -166,23 +170,23 @@ def test_csv_malformed_row(write_recorder_csv, line, reason):
     is line 42), not Python's "list index out of range"."""
     path = write_recorder_csv(extra_lines=[line])
     with pytest.raises(InvalidInputError) as info:
-        DemoSet.from_csv(path)
+        DemoSet.from_csv(path, LEFT_ARM)
     assert str(info.value) == f"{path}, line 42: malformed CSV row ({reason})"
 
 
 def test_csv_bad_row_line_number_counts_blank_lines(write_recorder_csv, recorder_rows):
     path = write_recorder_csv(data=recorder_rows(3), extra_lines=["", "", "0.9,1,2"])
     with pytest.raises(InvalidInputError, match=r"recording\.csv, line 7: malformed CSV row \(3 fields"):
-        DemoSet.from_csv(path)
+        DemoSet.from_csv(path, LEFT_ARM)
 
 
 def test_csv_header_only_and_empty_file(write_recorder_csv, tmp_path):
     with pytest.raises(InvalidInputError, match="header but no samples"):
-        DemoSet.from_csv(write_recorder_csv(data=np.zeros((0, 17))))
+        DemoSet.from_csv(write_recorder_csv(data=np.zeros((0, 17))), LEFT_ARM)
     empty = tmp_path / "empty.csv"
     empty.write_text("")
     with pytest.raises(InvalidInputError, match="empty CSV file"):
-        DemoSet.from_csv(empty)
+        DemoSet.from_csv(empty, LEFT_ARM)
 
 
 def test_csv_nan_sample_and_too_few_rows(write_recorder_csv, recorder_rows):
@@ -191,14 +195,14 @@ def test_csv_nan_sample_and_too_few_rows(write_recorder_csv, recorder_rows):
     data[5, 3] = np.nan
     path = write_recorder_csv(data=data)
     with pytest.raises(InvalidInputError) as info:
-        DemoSet.from_csv(path)
+        DemoSet.from_csv(path, LEFT_ARM)
     assert str(info.value) == f"{path}, line 7: left_e0 is 'nan' (NaN or inf)"
     short = write_recorder_csv("short.csv", data=recorder_rows(5))
     with pytest.raises(InvalidInputError) as info:
-        DemoSet.from_csv(short)
+        DemoSet.from_csv(short, LEFT_ARM)
     assert str(info.value) == f"{short}: 5 samples, fewer than the filter window savgol_window=11"
     with pytest.raises(InvalidInputError, match=r"short\.csv: 5 samples, .*savgol_window=7"):
-        DemoSet.from_csv([write_recorder_csv("ok.csv"), short], savgol_window=7)
+        DemoSet.from_csv([write_recorder_csv("ok.csv"), short], LEFT_ARM, savgol_window=7)
 
 
 @pytest.mark.parametrize("row, earlier, message", [
@@ -210,18 +214,18 @@ def test_csv_non_increasing_times_name_the_line(write_recorder_csv, recorder_row
     data[row, 0] = data[earlier, 0]                     # sample `row` is on line row + 2
     path = write_recorder_csv(data=data)
     with pytest.raises(InvalidInputError) as info:
-        DemoSet.from_csv(path)
+        DemoSet.from_csv(path, LEFT_ARM)
     assert str(info.value) == f"{path}, line {row + 2}: {message}; times must be strictly increasing"
 
 
 def test_csv_directory_and_binary_file(tmp_path):
     with pytest.raises(InvalidInputError) as info:
-        DemoSet.from_csv(tmp_path)
+        DemoSet.from_csv(tmp_path, LEFT_ARM)
     assert str(info.value) == f"{tmp_path}: is a directory, expected a CSV file"
     binary = tmp_path / "noise.csv"
     binary.write_bytes(b"time,left_s0\n" + bytes(range(128, 256)))
     with pytest.raises(InvalidInputError, match=r"noise\.csv: not a text CSV file \(invalid start byte"):
-        DemoSet.from_csv(binary, joints=["left_s0"])
+        DemoSet.from_csv(binary, ["left_s0"])
 
 
 def test_csv_errors_are_one_line(write_recorder_csv, recorder_rows):
@@ -229,19 +233,24 @@ def test_csv_errors_are_one_line(write_recorder_csv, recorder_rows):
     data[3, 0] = np.inf
     for path in (write_recorder_csv(data=data), write_recorder_csv("b.csv", extra_lines=["1,2"])):
         with pytest.raises(InvalidInputError) as info:
-            DemoSet.from_csv(path)
+            DemoSet.from_csv(path, LEFT_ARM)
         assert str(path) in str(info.value) and "\n" not in str(info.value)
         assert "demo 0" not in str(info.value)
 
 
-def test_csv_bad_arm_and_joints(write_recorder_csv):
+def test_csv_bad_arm_and_columns(write_recorder_csv):
+    from cli import stages
+
     path = write_recorder_csv()
     with pytest.raises(InvalidInputError, match="arm must be 'left' or 'right'"):
-        DemoSet.from_csv(path, arm="middle")
-    with pytest.raises(InvalidInputError, match="at least one joint"):
-        DemoSet.from_csv(path, joints=[])
+        stages.capture("pour", None, source="csv", files=[str(path)], arm="middle")
+    assert stages.capture("pour", None, source="csv", files=[str(path)], arm="right").names == tuple(RIGHT_ARM)
+    with pytest.raises(InvalidInputError, match="at least one CSV column"):
+        DemoSet.from_csv(path, [])
+    with pytest.raises(InvalidInputError, match="got the string 'left_s0'"):
+        DemoSet.from_csv(path, "left_s0")
     with pytest.raises(InvalidInputError, match=r"left_elbow not in the CSV header"):
-        DemoSet.from_csv(path, joints=["elbow"])
+        DemoSet.from_csv(path, ["left_elbow"])
 
 
 # --------------------------------------------------------------------------- .npz files
@@ -374,8 +383,8 @@ def rewrite(path, **changes):
 
 
 def test_newer_schema_version(demo_file, model_file):
-    rewrite(demo_file, version=np.array(2))
-    with pytest.raises(InvalidInputError, match=r"version 2 is not supported"):
+    rewrite(demo_file, version=np.array(3))
+    with pytest.raises(InvalidInputError, match=r"version 3 is not supported"):
         DemoSet.load(demo_file)
     rewrite(model_file, version=np.array(99))
     with pytest.raises(InvalidInputError, match=r"version 99 is not supported"):
@@ -417,7 +426,7 @@ def test_invalid_mixture_inside_a_model_file(model_file):
 def test_plain_npy_file_is_refused_cleanly(tmp_path):
     """A .npy (not .npz) file is a foreign file too.
 
-    Bug: np.load returns an ndarray for .npy files and _npz.load_npz_checked uses it
+    Bug: np.load returns an ndarray for .npy files and npz_format.load_npz_checked uses it
     in a ``with`` statement, so a raw TypeError ("does not support the context
     manager protocol") escapes instead of InvalidInputError.
     """
@@ -446,7 +455,7 @@ def test_save_onto_an_existing_directory(tmp_path, small_demos):
     """A failed save raises InvalidInputError and leaves nothing behind.
 
     Bug: saving to a path that is a directory lets IsADirectoryError from
-    os.replace (_npz.save_npz_atomic) escape instead of InvalidInputError.
+    os.replace (npz_format.save_npz_atomic) escape instead of InvalidInputError.
     """
     (tmp_path / "target").mkdir()
     with pytest.raises(InvalidInputError, match="target: it is a directory"):

@@ -8,9 +8,11 @@ import os
 import numpy as np
 import pytest
 
-from dmp_pipeline import GMMDMP, LWRDMP, DemoSet, Trajectory, gmm
-from dmp_pipeline.models import DMPModel
+from dmp_pipeline import GMMDMP, LWRDMP, DemoSet, InvalidInputError, Trajectory, gmm
+from dmp_pipeline.models import MODEL_FORMAT, DMPModel
+from dmp_pipeline.npz_format import save_npz_atomic
 from dmp_pipeline.synthetic import minimum_jerk
+from dmp_pipeline.trajectory import TRAJECTORY_FORMAT
 
 
 def resample(t: np.ndarray, q: np.ndarray, n: int = 300) -> np.ndarray:
@@ -330,7 +332,7 @@ def test_lwr_reproduces_a_single_demo(synthetic7):
 def assert_same_model(a: DMPModel, b: DMPModel) -> None:
     assert type(a) is type(b)
     assert a.get_params() == b.get_params()
-    assert a.names_ == b.names_
+    assert a.names_ == b.names_ and a.space_ == b.space_
     np.testing.assert_array_equal(a.start_, b.start_)
     np.testing.assert_array_equal(a.goal_, b.goal_)
     assert a.duration_ == b.duration_
@@ -393,6 +395,69 @@ def test_one_dof_model(tmp_path):
     assert trajectory.q[-1, 0] == pytest.approx(1.0, abs=1e-9)
     model.save(tmp_path / "one.npz")
     np.testing.assert_array_equal(GMMDMP.load(tmp_path / "one.npz").rollout().q, model.rollout().q)
+
+
+# --------------------------------------------------------------------------- space and DOF names
+@pytest.mark.parametrize("make", [lambda: GMMDMP(n_components=2), lambda: LWRDMP(n_basis=10)], ids=["gmm", "lwr"])
+def test_task_space_model_round_trips_its_space_and_rollouts_carry_it(tmp_path, small_demos, make):
+    demos = DemoSet(small_demos.times, small_demos.positions, names=("u", "v"), space="task")
+    model = make().fit(demos)
+    assert model.space_ == "task" and model.names_ == ("u", "v")
+    rollout = model.rollout()
+    assert rollout.space == "task" and rollout.names == ("u", "v")
+    model.save(tmp_path / "model.npz")
+    with np.load(tmp_path / "model.npz") as data:
+        assert int(data["version"]) == 2 and str(data["space"]) == "task"
+    loaded = DMPModel.load(tmp_path / "model.npz")
+    assert_same_model(model, loaded)
+    assert loaded.rollout(dt=0.01).space == "task"
+    rollout.save(tmp_path / "rollout.npz")
+    again = Trajectory.load(tmp_path / "rollout.npz")
+    assert again.space == "task" and again.names == ("u", "v")
+    np.testing.assert_array_equal(again.q, rollout.q)
+
+
+def test_joint_space_model_keeps_the_demonstrations_names(small_model, small_demos):
+    assert small_model.space_ == "joint" and small_model.names_ == small_demos.names
+    rollout = small_model.rollout(dt=0.01)
+    assert rollout.space == "joint" and rollout.names == small_demos.names
+
+
+def as_version1(path) -> None:
+    """Rewrite a model file as version 1 wrote it: no ``space`` field."""
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files if k not in ("format", "version", "space")}
+    save_npz_atomic(path, MODEL_FORMAT, 1, arrays)
+
+
+@pytest.mark.parametrize("names, space", [(("x", "y"), "task"), (("x", "z"), "joint"), (("a", "b"), "joint")])
+def test_version1_model_file_loads_by_the_documented_rule(tmp_path, small_demos, names, space):
+    demos = DemoSet(small_demos.times, small_demos.positions, names=names, space="task")
+    model = GMMDMP(n_components=2).fit(demos)
+    model.save(tmp_path / "v1.npz")
+    as_version1(tmp_path / "v1.npz")
+    loaded = GMMDMP.load(tmp_path / "v1.npz")
+    assert loaded.space_ == space and loaded.names_ == names
+    np.testing.assert_array_equal(loaded.rollout().q, model.rollout().q)
+
+
+def test_version1_trajectory_file_loads_in_joint_space(tmp_path):
+    t = np.arange(5) * 0.1
+    q = np.column_stack([t, t, t])
+    save_npz_atomic(tmp_path / "v1.npz", TRAJECTORY_FORMAT, 1, {"t": t, "q": q, "qd": q, "qdd": q})
+    loaded = Trajectory.load(tmp_path / "v1.npz")
+    assert loaded.space == "joint" and loaded.names == ("dof0", "dof1", "dof2")     # it stored no names
+    np.testing.assert_array_equal(loaded.q, q)
+
+
+def test_trajectory_space_and_names_are_checked():
+    t, q = np.arange(3) * 0.1, np.zeros((3, 2))
+    assert Trajectory(t, q, q, q).names == ("dof0", "dof1") and Trajectory(t, q, q, q).space == "joint"
+    assert Trajectory(t, q, q, q, space="task").names == ("x", "y")
+    with pytest.raises(InvalidInputError, match="space must be 'joint' or 'task'"):
+        Trajectory(t, q, q, q, space="cartesian")
+    with pytest.raises(InvalidInputError, match="got 3 DOF names for 2 DOF"):
+        Trajectory(t, q, q, q, names=("a", "b", "c"))
 
 
 def test_fit_reports_progress_per_dof_without_changing_the_result(small_demos):

@@ -14,9 +14,9 @@ import pyarrow as pa
 import pytest
 import rerun as rr
 
-from cli import artifacts
+from cli import artifacts, rerun_geometry
 from cli import recording as recording_module
-from cli.recording import RunRecording, decimated_rows, dof_keys, ellipse_halves, ink_strokes
+from cli.recording import RunRecording, decimated_rows, dof_keys, ellipse_halves, ink_strokes, tracking_joint_keys
 from dmp_pipeline import GMMDMP, LWRDMP, DemoSet, DMPModel, Trajectory
 from dmp_pipeline.synthetic import synthetic_demos
 
@@ -232,16 +232,17 @@ def test_lwr_model_logs_its_mean_only(run_files, tmp_path):
 
 
 def test_task_space_paths_and_ink(run_files, tmp_path):
-    demos = synthetic_demos(2, 3, 60, seed=3)
+    synthetic = synthetic_demos(2, 3, 60, seed=3)
+    demos = DemoSet(synthetic.times, synthetic.positions, space="task")          # names x, y, z
     model = GMMDMP(n_components=2).fit(demos)
     series = dict(run_files["tracking"]["no-nn"])
     ink = np.column_stack([np.linspace(0.6, 0.7, 50), np.full(50, 0.2)])
     series["ink"] = np.vstack([ink, ink + [0.0, 0.05]])                       # two strokes
     path = tmp_path / "task.rrd"
     with RunRecording(path) as rec:
-        rec.log_demos(demos, space="task")
+        rec.log_demos(demos)
         rec.log_model(model)
-        rec.log_trajectory("reproduction", model.rollout(), space="task")
+        rec.log_trajectory("reproduction", model.rollout())
         rec.log_scene("draw", run_files["mj_model"], series)
     found = read_chunks(path)
     assert {"demos/x/demo0", "demos/z/demo1", "demos/path", "model/y/mean",
@@ -363,9 +364,9 @@ def test_geometry_matches_mujoco(run_files):
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     checked = set()
-    for body, geoms in recording_module.visible_geoms_by_body(model).items():
+    for body, geoms in rerun_geometry.visible_geoms_by_body(model).items():
         body_rotation = data.xquat[body][[1, 2, 3, 0]]
-        shapes = recording_module.geom_archetypes(model, geoms)
+        shapes = rerun_geometry.geom_archetypes(model, geoms)
         g = mujoco.mjtGeom
         box_like = [int(t) for t in (g.mjGEOM_BOX, g.mjGEOM_PLANE, g.mjGEOM_MESH, g.mjGEOM_HFIELD, g.mjGEOM_SDF)]
         for shape, geom_type, members in (("boxes", g.mjGEOM_BOX, box_like), ("cylinders", g.mjGEOM_CYLINDER, [])):
@@ -413,9 +414,12 @@ def test_decimation_and_strokes_and_names():
     strokes = ink_strokes(np.array([[0.0, 0.0], [0.001, 0.0], [0.02, 0.0], [0.021, 0.0]]), z=-0.2)
     assert [s.shape for s in strokes] == [(2, 3), (2, 3)] and strokes[0][0, 2] == -0.2
     assert ink_strokes(np.zeros((0, 2)), z=0.0) == []
-    assert dof_keys(7, "joint", [f"left_{j}" for j in JOINTS]) == JOINTS
-    assert dof_keys(3, "task") == ("x", "y", "z")
-    assert dof_keys(2, "joint", ["a", "b"]) == ("a", "b") and dof_keys(2, "joint") == ("dof0", "dof1")
+    assert dof_keys([f"left_{j}" for j in JOINTS]) == JOINTS
+    assert dof_keys([f"right_{j}" for j in JOINTS[:2]]) == JOINTS[:2]
+    assert dof_keys(["left_s0", "right_s0"]) == ("left_s0", "right_s0")        # kept distinct
+    assert dof_keys(["left_gripper", "x"]) == ("left_gripper", "x")
+    assert dof_keys(("x", "y", "z")) == ("x", "y", "z") and dof_keys(["a", "b"]) == ("a", "b")
+    assert tracking_joint_keys(7) == JOINTS and tracking_joint_keys(2) == ("dof0", "dof1")
 
 
 # ---------------------------------------------------------------------------------- review fixes

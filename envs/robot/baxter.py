@@ -84,6 +84,7 @@ import numpy as np
 __all__ = [
     "ACTUATOR_NAMES",
     "ARM_JOINTS",
+    "ARM_JOINT_SHORT_NAMES",
     "ARM_LINKS",
     "DEFAULT_ARMATURE",
     "GRIPPER_MASS",
@@ -215,6 +216,9 @@ FINGER_TIP_MASS = 0.01
 GRIPPER_MASS = GRIPPER_BASE_MASS + 2 * FINGER_MASS + 2 * FINGER_TIP_MASS
 
 JOINT_NAMES: tuple[str, ...] = tuple(j.name for j in ARM_JOINTS)
+#: The arm joints without their arm prefix, ``s0 s1 e0 e1 w0 w1 w2`` (the same for either arm: the
+#: Baxter SDK names a joint ``<arm>_<short name>``, e.g. ``right_e1`` in a ``joint_recorder`` CSV).
+ARM_JOINT_SHORT_NAMES: tuple[str, ...] = tuple(name.removeprefix("left_") for name in JOINT_NAMES)
 ACTUATOR_NAMES: tuple[str, ...] = JOINT_NAMES
 TOOL_SITE = "tool"
 HAND_SITE = "left_hand"

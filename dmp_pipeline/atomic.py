@@ -1,4 +1,4 @@
-"""Atomic output files and versioned ``.npz`` files.
+"""Atomic output files: a file is either its old content or the complete new one.
 
 Every output file of baxter-lfd (``.npz``, ``.json``, ``.png``, ``.rrd``) is written through
 :class:`AtomicFile` / :func:`atomic_output`: to a hidden temporary file
@@ -14,11 +14,6 @@ process's umask (or a directory's default ACL) exactly as for any file opened wi
 a writer replaced the file. This learns the umask without races: reading it with
 ``os.umask(0); os.umask(old)`` would set the process-wide umask to 0 for a moment, during which
 another thread could create a world-writable file, and ``/proc/self/status`` exists only on Linux.
-
-Every ``.npz`` written by baxter-lfd carries two scalar string fields,
-``format`` (what the file holds, e.g. ``"baxter-lfd/demoset"``) and
-``version`` (an integer schema version), so that a foreign or stale file is
-refused with a clear message instead of being half-understood.
 """
 
 from __future__ import annotations
@@ -27,18 +22,13 @@ import contextlib
 import os
 import secrets
 import stat
-import zipfile
 from collections.abc import Iterator
 from pathlib import Path
-from typing import IO, Any
-
-import numpy as np
+from typing import IO
 
 from .errors import InvalidInputError
 
-#: Leading bytes of a zip archive (an ``.npz`` is one) and of a ``.npy`` array.
-_ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
-_NPY_MAGIC = b"\x93NUMPY"
+__all__ = ["AtomicFile", "atomic_output", "output_path"]
 
 
 def _write_error(path: Path, exc: OSError) -> InvalidInputError:
@@ -163,95 +153,3 @@ def atomic_output(path: str | os.PathLike) -> Iterator[IO[bytes]]:
             raise _write_error(target.path, exc) from None
         raise
     target.commit()
-
-
-def save_npz_atomic(path: str | os.PathLike, fmt: str, version: int, arrays: dict[str, Any]) -> None:
-    """Write ``arrays`` plus ``format``/``version`` to ``path`` atomically (:func:`atomic_output`).
-
-    ``path`` either keeps its old content or holds the complete new file, never a partial
-    one. The path is used exactly as given (no ``.npz`` suffix is appended).
-    """
-    payload = {"format": np.array(fmt), "version": np.array(version, dtype=np.int64)}
-    for key, value in arrays.items():
-        if key in payload:
-            raise InvalidInputError(f"reserved key {key!r} in npz payload")
-        payload[key] = np.asarray(value)
-    with atomic_output(path) as handle:
-        np.savez(handle, **payload)
-
-
-def _not_npz_reason(path: Path) -> str | None:
-    """Why ``path`` is no ``.npz`` archive at all (empty, text, other bytes), or None if it starts
-    like a zip archive or a ``.npy`` array."""
-    with path.open("rb") as handle:
-        head = handle.read(4096)
-    if not head:
-        return "the file is empty"
-    if head.startswith(_ZIP_MAGIC) or head.startswith(_NPY_MAGIC):
-        return None
-    try:
-        text = head.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        if exc.start < len(head) - 4:                    # not just a character cut at 4096 bytes
-            return "binary data without the zip signature"
-        text = head[: exc.start].decode("utf-8")
-    if not all(c.isprintable() or c.isspace() for c in text):
-        return "binary data without the zip signature"
-    return "JSON text" if text.lstrip().startswith(("{", "[")) else "text"
-
-
-def _load_error(exc: BaseException) -> str:
-    """numpy's reason for refusing a file, on one line and without its advice to unpickle."""
-    message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-    if "pickle" in message:
-        return "it holds pickled Python objects, which are never loaded"
-    return message
-
-
-def load_npz_checked(path: str | os.PathLike, fmt: str, max_version: int) -> dict[str, np.ndarray]:
-    """Read a file written by :func:`save_npz_atomic`, checking kind and version.
-
-    Returns a dict of arrays (fully loaded, the file is closed). Raises
-    :class:`InvalidInputError` (one line, naming ``path``) for a missing file, a directory, a
-    file that is no ``.npz`` archive at all (``not a .npz file``), a damaged or truncated one
-    (``not a readable .npz file``), a foreign one, or one written by a newer schema version.
-    """
-    path = Path(path)
-    if path.is_dir():
-        raise InvalidInputError(f"{path}: is a directory, expected a .npz file")
-    if not path.is_file():
-        raise InvalidInputError(f"{path}: no such file")
-    try:
-        reason = _not_npz_reason(path)
-    except OSError as exc:
-        raise InvalidInputError(f"{path}: cannot read the file ({exc.strerror or exc})") from None
-    if reason is not None:
-        raise InvalidInputError(f"{path}: not a .npz file ({reason}, not a readable .npz archive)")
-    try:
-        loaded = np.load(path, allow_pickle=False)
-        if isinstance(loaded, np.lib.npyio.NpzFile):
-            with loaded as data:
-                arrays = {key: data[key] for key in data.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise InvalidInputError(f"{path}: not a readable .npz file ({_load_error(exc)})") from None
-    if not isinstance(loaded, np.lib.npyio.NpzFile):
-        raise InvalidInputError(f"{path}: not a {fmt} file (a plain .npy array, not an .npz archive)")
-    found = arrays.get("format")
-    if found is None or found.shape != () or str(found) != fmt:
-        what = "no 'format' field" if found is None else f"format {str(found)!r}"
-        raise InvalidInputError(f"{path}: not a {fmt} file ({what})")
-    version = arrays.get("version")
-    if version is None or version.shape != () or not np.issubdtype(version.dtype, np.integer):
-        raise InvalidInputError(f"{path}: missing or malformed 'version' field")
-    if int(version) < 1 or int(version) > max_version:
-        raise InvalidInputError(
-            f"{path}: {fmt} version {int(version)} is not supported (this build reads 1..{max_version})"
-        )
-    return arrays
-
-
-def require_keys(arrays: dict[str, np.ndarray], keys: list[str], path: str | os.PathLike) -> None:
-    """Raise :class:`InvalidInputError` naming the first key missing from ``arrays``."""
-    for key in keys:
-        if key not in arrays:
-            raise InvalidInputError(f"{path}: corrupted file, field {key!r} is missing")
