@@ -120,8 +120,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from dmp_pipeline.atomic import AtomicFile
-from dmp_pipeline.dmp import forcing_targets, phase
-from dmp_pipeline.models import GMMDMP
+from dmp_pipeline.models import GMMDMP, forcing_training_data
 
 from .rerun_geometry import geom_archetypes, object_name, rest_poses, visible_geoms_by_body, xyzw
 from .rerun_viewer import spawn_viewer
@@ -229,28 +228,21 @@ def forcing_data(model: Any, demos: DemoSet | None) -> list[tuple[np.ndarray, np
     """The (u, f) training data of eq. (5), one ``(u (T_i,), f (T_i, n_dof))`` per demo.
 
     From the model's own ``phase_data_``/``forcing_data_``/``demo_index_`` when it was fitted in
-    this process, else recomputed from ``demos`` as :meth:`DMPModel.fit` does (a loaded model
-    does not store them); empty if neither is available or the DOFs do not match."""
-    alpha1 = float(model.alpha1)
+    this process, else recomputed from ``demos`` by the function :meth:`DMPModel.fit` uses
+    (:func:`dmp_pipeline.models.forcing_training_data`; a loaded model does not store them);
+    empty if neither is available or the DOFs do not match."""
     if hasattr(model, "phase_data_") and hasattr(model, "demo_index_"):
-        u = -np.log(np.maximum(model.phase_data_, np.finfo(float).tiny)) / alpha1
-        return [(u[model.demo_index_ == i], model.forcing_data_[model.demo_index_ == i])
-                for i in np.unique(model.demo_index_)]
-    if demos is None:
+        xi, f, owners = model.phase_data_, model.forcing_data_, model.demo_index_
+    elif demos is None:
         return []
-    if demos.n_dof != model.n_dof_:
+    elif demos.n_dof != model.n_dof_:
         _warn(f"log_model: the demonstrations have {demos.n_dof} DOF, the model {model.n_dof_}: "
               "no (phase, f) data logged")
         return []
-    params = model.dmp_parameters
-    data = []
-    for kin in demos.kinematics():
-        tau = kin.duration
-        scale = np.where(model.unit_scaling_, 1.0, kin.q[-1] - kin.q[0])
-        f = forcing_targets(kin.t, kin.q, kin.qd, kin.qdd, tau, params, scale)
-        u = -np.log(phase(kin.t, tau, params.alpha1)) / params.alpha1
-        data.append((u, f))
-    return data
+    else:
+        xi, f, owners = forcing_training_data(demos, model.dmp_parameters, model.unit_scaling_)
+    u = -np.log(np.maximum(xi, np.finfo(float).tiny)) / float(model.alpha1)
+    return [(u[owners == i], f[owners == i]) for i in np.unique(owners)]
 
 
 def decimation_stride(t: np.ndarray, max_rate: float) -> int:

@@ -56,6 +56,7 @@ import numpy as np
 from dmp_pipeline import DemoSet, Trajectory
 from dmp_pipeline.atomic import atomic_output
 from dmp_pipeline.errors import InvalidInputError
+from dmp_pipeline.validation import check_int
 
 from . import artifacts
 
@@ -664,8 +665,7 @@ def make_report(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = 
         trajectories or tracking series), a bad ``dpi``, an ``out_dir`` that cannot be created
         or written, or when matplotlib is not installed.
     """
-    if isinstance(dpi, bool) or not isinstance(dpi, (int, np.integer)) or dpi <= 0:
-        raise InvalidInputError(f"dpi must be a positive int, got {dpi!r}")
+    dpi = check_int("dpi", dpi, minimum=1)
     run = load_run(run_dir)
     figure_type, canvas_type = _import_matplotlib()
     canvas = _Canvas(figure_type, canvas_type, int(dpi))

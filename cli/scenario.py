@@ -36,7 +36,7 @@ Schema (every table and key; defaults in brackets)::
     goal_cup = [x, y, z]           # pour: the final pose turned about the s0 axis to face a cup there
                                    # (m; the cup must stand on the table)
     start = [q1, ..., q7]          # optional new start (the model's space)
-    duration = 5.0                 # optional new duration (s, 0.1..600)
+    duration = 5.0                 # optional new duration (s, 0.1..3600: validation.MAX_DURATION)
 
     [[cases]]                      # one or more closed-loop runs
     name = "reproduction"          # str, required, [a-z0-9_-]+, unique
@@ -44,7 +44,7 @@ Schema (every table and key; defaults in brackets)::
     env = "BaxterPour-v0"          # a registered environment [the task's]
     controller = "rbfnn"           # "rbfnn" | "no-nn" | "computed-torque" ["rbfnn"]
     payload = 0.94                 # kg >= 0 [the environment's default]
-    duration = 20.0                # s, 0.1..600 [the trajectory's duration + the task's settle time;
+    duration = 20.0                # s, 0.1..3600 [the trajectory's duration + the task's settle time;
                                    # env-default: 20]
     env_options = { cup_pos = [0.779, 0.019, -0.22] }   # reset options [none]
     [cases.expect]                 # checks (all optional)
@@ -71,6 +71,9 @@ from pathlib import Path
 from typing import Any
 
 from dmp_pipeline.errors import InvalidInputError
+from dmp_pipeline.validation import MAX_DURATION, is_int, is_number
+
+from .stages import MIN_DURATION
 
 TASKS = ("pour", "draw", "circle")
 SOURCES = ("simulated", "csv", "lasa")
@@ -78,8 +81,6 @@ METHODS = ("gmm", "lwr")
 CONTROLLERS = ("rbfnn", "no-nn", "computed-torque")
 #: Default environment of each task.
 TASK_ENVS = {"pour": "BaxterPour-v0", "draw": "BaxterDraw-v0", "circle": "BaxterTrack-v0"}
-#: Shortest duration of a case or a retargeted motion (s).
-MIN_DURATION = 0.1
 #: The tracking checks look at errors after this transient (s): the circle's first period.
 TRANSIENT = 4.0
 #: Duration of an "env-default" case when none is given (s): five circle periods.
@@ -132,7 +133,7 @@ class _Checker:
         return value
 
     def integer(self, key: str, value: object, low: int, high: int) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
+        if not is_int(value):
             self.fail(key, f"must be an integer, got {_type_name(value)}")
         if not low <= value <= high:
             self.fail(key, f"must be in [{low}, {high}], got {value}")
@@ -140,7 +141,7 @@ class _Checker:
 
     def number(self, key: str, value: object, low: float = -math.inf, high: float = math.inf,
                low_open: bool = False) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if not is_number(value):
             self.fail(key, f"must be a number, got {_type_name(value)}")
         value = float(value)
         if not math.isfinite(value) or value < low or value > high or (low_open and value == low):
@@ -250,7 +251,7 @@ def _retarget(check: _Checker, index: int, raw: object, task: str, n_model: int)
                 except StageError as exc:
                     check.fail(f"{key}.{name}", str(exc).removeprefix(f"{name}: "))
     if "duration" in table:
-        out["duration"] = check.number(f"{key}.duration", table["duration"], MIN_DURATION, 600.0)
+        out["duration"] = check.number(f"{key}.duration", table["duration"], MIN_DURATION, MAX_DURATION)
     return out
 
 
@@ -276,7 +277,7 @@ def _case(check: _Checker, index: int, raw: object, task: str, trajectories: Seq
     if "payload" in table:
         out["payload"] = check.number(f"{key}.payload", table["payload"], 0.0, 10.0)
     if "duration" in table:
-        out["duration"] = check.number(f"{key}.duration", table["duration"], MIN_DURATION, 600.0)
+        out["duration"] = check.number(f"{key}.duration", table["duration"], MIN_DURATION, MAX_DURATION)
     options = check.table(f"{key}.env_options", table.get("env_options", {}), _any_keys(table.get("env_options")))
     for name in ("reference", "payload_mass"):
         if name in options:

@@ -18,7 +18,6 @@ pointing down (:func:`envs.tasks.draw.task_to_joint_reference`).
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -28,6 +27,8 @@ import numpy as np
 from dmp_pipeline import GMMDMP, LWRDMP, DemoSet, Trajectory
 from dmp_pipeline.errors import InvalidInputError
 from dmp_pipeline.models import DMPModel
+from dmp_pipeline.validation import MAX_DURATION as MAX_DURATION
+from dmp_pipeline.validation import check_duration, check_int, check_number, check_vector
 
 if TYPE_CHECKING:
     from envs.evaluate import TrackingResult
@@ -65,8 +66,8 @@ def capture(task: str, n_demos: int | None = 5, seed: int = 0, *, source: str = 
         raise StageError(f"capture source must be simulated, csv or lasa, got {source!r}")
     if task not in ("pour", "draw"):
         raise StageError(f"demonstrations exist for the tasks pour and draw, got {task!r}")
-    if n_demos is not None and (isinstance(n_demos, bool) or not isinstance(n_demos, int) or n_demos < 1):
-        raise StageError(f"the number of demonstrations must be an integer >= 1, got {n_demos!r}")
+    if n_demos is not None:
+        n_demos = check_int("the number of demonstrations", n_demos, minimum=1, error=StageError)
     if source == "csv":
         if not files:
             raise StageError("capture from CSV needs at least one file")
@@ -118,12 +119,22 @@ def make_model(method: str = "gmm", *, max_components: int = 10, n_components: i
     raise StageError(f"method must be gmm or lwr, got {method!r}")
 
 
+#: Most integration steps of one reproduction rollout (:func:`reproduction_errors`): a long
+#: demonstration is rolled out with ``duration / REPRODUCTION_STEPS`` steps instead of 1 ms (the
+#: DMP is time-scaled, so its accuracy depends on steps per motion, not on the step in s); a
+#: 2,000 s recording at 1 ms took 38 s and 3.3 GB, at 20,000 steps 0.5 s and 40 MB.
+REPRODUCTION_STEPS = 20_000
+
+
 def reproduction_errors(model: DMPModel, demos: DemoSet) -> np.ndarray:
     """RMS error (DOF units) per DOF between each demonstration and the model's rollout with
-    that demonstration's start, goal and duration, averaged over the demonstrations, (n_dof,)."""
+    that demonstration's start, goal and duration (steps of 1 ms, or of duration /
+    :data:`REPRODUCTION_STEPS` if that is longer), averaged over the demonstrations, (n_dof,)."""
     errors = []
     for t, q in zip(demos.times, demos.positions, strict=True):
-        rollout = model.rollout(start=q[0], goal=q[-1], duration=float(t[-1] - t[0]), dt=TRAJECTORY_DT)
+        duration = float(t[-1] - t[0])
+        rollout = model.rollout(start=q[0], goal=q[-1], duration=duration,
+                                dt=max(TRAJECTORY_DT, duration / REPRODUCTION_STEPS))
         resampled = np.column_stack([np.interp(t - t[0], rollout.t, rollout.q[:, d]) for d in range(q.shape[1])])
         errors.append(np.sqrt(np.mean((resampled - q) ** 2, axis=0)))
     return np.mean(errors, axis=0)
@@ -195,14 +206,8 @@ def tool_pose(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _vector(name: str, value: Sequence[float] | None, size: int) -> np.ndarray | None:
-    if value is None:
-        return None
-    array = np.asarray(value, dtype=float)
-    if array.shape != (size,):
-        raise StageError(f"{name} must have {size} values, got {array.size}")
-    if not np.all(np.isfinite(array)):
-        raise StageError(f"{name} contains NaN or inf")
-    return array
+    """``value`` as ``size`` finite floats (:func:`~dmp_pipeline.validation.check_vector`), or None."""
+    return None if value is None else check_vector(name, value, size, error=StageError)
 
 
 def joint_goal_for_xyz(model: DMPModel, xyz: Sequence[float]) -> np.ndarray:
@@ -221,7 +226,9 @@ def joint_goal_for_xyz(model: DMPModel, xyz: Sequence[float]) -> np.ndarray:
 
 
 #: Shortest motion a retarget may ask for (s): a DMP rollout is defined for any duration, but
-#: a motion shorter than this cannot be tracked by a 7-joint arm at 1 kHz.
+#: a motion shorter than this cannot be tracked by a 7-joint arm at 1 kHz. The longest is the
+#: model's own cap, :data:`dmp_pipeline.validation.MAX_DURATION` (3600 s), re-exported here as
+#: :data:`MAX_DURATION` for the command line's ``--duration`` range.
 MIN_DURATION = 0.1
 
 
@@ -245,6 +252,31 @@ def check_joint_limits(name: str, q: np.ndarray, t: np.ndarray | None = None) ->
                              f"[{joint.lower:.4g}, {joint.upper:.4g}] rad")
 
 
+#: Speed beyond a joint's velocity limit tolerated in a generated motion (relative): none to
+#: speak of, only the rounding of a motion that just reaches its limit.
+VELOCITY_TOLERANCE = 1e-6
+
+
+def check_joint_velocities(name: str, qd: np.ndarray, t: np.ndarray) -> None:
+    """Refuse a joint velocity path (T, 7) that exceeds Baxter's velocity limits
+    (:data:`envs.robot.ARM_JOINTS`, 1.5 rad/s for s0..e1 and 4 rad/s for w0..w2), naming the
+    joint, its speed and when, and the shortest duration that would keep it within the
+    limits (a DMP's speeds scale with 1 / duration)."""
+    from envs.robot import ARM_JOINTS
+
+    qd = np.atleast_2d(qd)
+    limits = np.array([joint.velocity for joint in ARM_JOINTS])
+    peaks = np.max(np.abs(qd), axis=0)
+    ratio = peaks / limits
+    j = int(np.argmax(ratio))
+    if ratio[j] > 1.0 + VELOCITY_TOLERANCE:
+        k = int(np.argmax(np.abs(qd[:, j])))
+        duration = float(t[-1] - t[0])
+        raise StageError(f"{name}: {ARM_JOINTS[j].name} moves at {peaks[j]:.3g} rad/s at t = {t[k]:.2f} s, "
+                         f"above its velocity limit of {limits[j]:g} rad/s; give a duration of at least "
+                         f"{duration * ratio[j]:.2f} s (now {duration:.2f} s)")
+
+
 def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Sequence[float] | None = None,
              goal_xyz: Sequence[float] | None = None, goal_cup: Sequence[float] | None = None,
              duration: float | None = None, ik_env: str = "BaxterDraw-v0") -> Reference:
@@ -257,7 +289,7 @@ def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Seq
     axis to face a cup there (:func:`envs.tasks.pour.retarget_goal`; the cup must stand on the
     table). A task-space motion is turned into joints by IK in ``ik_env``'s model (gripper
     down). Joint goals, starts and the whole joint motion must lie within Baxter's joint
-    limits; the duration must be at least :data:`MIN_DURATION`.
+    limits; the duration must be in [:data:`MIN_DURATION`, :data:`MAX_DURATION`] s.
     """
     n = model.n_dof_
     task = model.space_ == "task"
@@ -290,8 +322,8 @@ def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Seq
         for name, value in (("start", new_start), ("goal", new_goal)):
             if value is not None:
                 check_joint_limits(name, value)
-    if duration is not None and not (math.isfinite(duration) and duration >= MIN_DURATION):
-        raise StageError(f"duration must be a number of s >= {MIN_DURATION}, got {duration!r}")
+    if duration is not None:
+        duration = check_duration("duration", duration, minimum=MIN_DURATION, error=StageError)
     motion = model.rollout(start=new_start, goal=new_goal, duration=duration, dt=TRAJECTORY_DT)
     if task:
         from envs.robot import UnreachableTargetError
@@ -306,10 +338,21 @@ def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Seq
     else:
         joint = motion
     check_joint_limits("the motion", joint.q, joint.t)
+    check_joint_velocities("the motion", joint.qd, joint.t)
     return Reference(motion, joint, motion.q[-1].copy(), motion.q[0].copy())
 
 
 # ----------------------------------------------------------------------------- track
+def check_env_id(env_id: object) -> str:
+    """``env_id`` without an ``envs:`` prefix if it names a Baxter environment
+    (:data:`envs.ENVIRONMENTS`), else :class:`StageError` naming the known ones."""
+    import envs
+
+    if not isinstance(env_id, str) or (name := env_id.removeprefix("envs:")) not in envs.ENVIRONMENTS:
+        raise StageError(f"unknown environment {env_id!r} (Baxter environments: {', '.join(envs.ENVIRONMENTS)})")
+    return name
+
+
 def track(trajectory: Trajectory | None, env_id: str, *, controller: str = "rbfnn", payload: float | None = None,
           env_options: Mapping[str, Any] | None = None, duration: float | None = None, seed: int = 0,
           scene_every: float | None = 0.05,
@@ -322,17 +365,14 @@ def track(trajectory: Trajectory | None, env_id: str, *, controller: str = "rbfn
     :func:`envs.evaluate.evaluate_tracking`'s :class:`~envs.evaluate.TrackingResult` (with the
     task's own outcome: poured share, ink error, drawn jerk).
     """
-    import envs
     from envs.evaluate import evaluate_tracking
 
-    env_id = env_id.removeprefix("envs:")
-    if env_id not in envs.ENVIRONMENTS:
-        raise StageError(f"unknown environment {env_id!r} (Baxter environments: {', '.join(envs.ENVIRONMENTS)})")
+    env_id = check_env_id(env_id)
     options = dict(env_options or {})
     if payload is not None:
-        if not (math.isfinite(payload) and payload >= 0):
-            raise StageError(f"payload must be a number of kg >= 0, got {payload!r}")
-        options["payload_mass"] = float(payload)
+        options["payload_mass"] = check_number("payload", payload, minimum=0.0, unit="kg", error=StageError)
+    if duration is not None:
+        duration = check_duration("duration", duration, error=StageError)
     if trajectory is not None:
         if trajectory.n_dof != 7:
             hint = (" (a task-space path? track its joint reference, <name>.joint.npz)" if trajectory.n_dof == 3

@@ -46,6 +46,7 @@ from .errors import InvalidInputError
 from .npz_format import load_npz_checked, require_keys, save_npz_atomic
 from .readers import lasa_shape_names, read_lasa, read_recorder_csv
 from .trajectory import Trajectory, check_space, dof_names, version1_space
+from .validation import MIN_DT, check_dt, check_duration, check_int, check_sample_count
 
 #: ``lasa_shape_names`` is defined in :mod:`dmp_pipeline.readers`; it is also importable from here
 #: because :mod:`cli.scenario` imports it from this module.
@@ -57,17 +58,15 @@ _UNIFORM_TOLERANCE = 1e-3
 
 
 def _check_savgol(window: int, order: int) -> tuple[int, int]:
-    if isinstance(window, bool) or not isinstance(window, (int, np.integer)):
-        raise InvalidInputError(f"savgol_window must be an int, got {window!r}")
-    if isinstance(order, bool) or not isinstance(order, (int, np.integer)):
-        raise InvalidInputError(f"savgol_order must be an int, got {order!r}")
+    window = check_int("savgol_window", window)
+    order = check_int("savgol_order", order)
     if order < 2:
         raise InvalidInputError(f"savgol_order must be >= 2 to estimate accelerations, got {order}")
     if window % 2 == 0 or window <= order:
         raise InvalidInputError(
             f"savgol_window must be odd and larger than savgol_order={order}, got {window}"
         )
-    return int(window), int(order)
+    return window, order
 
 
 def _demo_list(positions) -> list:
@@ -75,6 +74,15 @@ def _demo_list(positions) -> list:
     if isinstance(positions, np.ndarray) and positions.dtype != object:
         return list(positions) if positions.ndim == 3 else [positions]
     return list(positions)
+
+
+def _sample_count(i: int, positions) -> int:
+    """Samples (rows) of demo ``i``'s positions, before they are converted to an array."""
+    try:
+        return len(positions)
+    except TypeError:
+        raise InvalidInputError(f"demo {i}: positions must have shape (T, n_dof), got "
+                                f"{type(positions).__name__} {positions!r}") from None
 
 
 def _uniform(t: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -177,6 +185,12 @@ class DemoSet:
             )
         if np.any(np.diff(t) <= 0):
             raise InvalidInputError(f"demo {i}: times must be strictly increasing")
+        check_sample_count(f"demo {i}", q.shape[0])
+        check_duration(f"demo {i}: duration", float(t[-1] - t[0]))
+        step = float(t[-1] - t[0]) / (t.size - 1)
+        if step < MIN_DT:
+            raise InvalidInputError(f"demo {i}: the mean sample interval {step:g} s is below the "
+                                    f"{MIN_DT:g} s the derivative filter can resolve")
         return t, q
 
     # ------------------------------------------------------------------ constructors
@@ -196,15 +210,17 @@ class DemoSet:
 
         Give either ``dt`` (s, the common sample interval; times start at 0) or
         ``times`` (one array of shape (T_i,) per demo), not both. ``names`` and
-        ``space`` as for :class:`DemoSet`.
+        ``space`` as for :class:`DemoSet`. Caps (:mod:`dmp_pipeline.validation`): ``dt`` in
+        [``MIN_DT``, ``MAX_DURATION``] s, at most ``MAX_SAMPLES`` samples and ``MAX_DURATION``
+        s per demonstration.
         """
         positions = _demo_list(positions)
         if (dt is None) == (times is None):
             raise InvalidInputError("give exactly one of dt (s) or times (one array per demo)")
         if dt is not None:
-            if not np.isfinite(dt) or dt <= 0:
-                raise InvalidInputError(f"dt must be a positive number of seconds, got {dt!r}")
-            times = [np.arange(np.shape(q)[0]) * float(dt) for q in positions]
+            dt = check_dt("dt", dt)
+            times = [np.arange(check_sample_count(f"demo {i}", _sample_count(i, q))) * dt
+                     for i, q in enumerate(positions)]
         return cls(times, positions, names=names, space=space,
                    savgol_window=savgol_window, savgol_order=savgol_order)
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import lfilter
 
-from .errors import InvalidInputError
+from .validation import check_number
 
 
 @dataclass(frozen=True)
@@ -40,9 +40,7 @@ class DMPParameters:
 
     def __post_init__(self) -> None:
         for name in ("l1", "l2", "alpha1", "alpha2"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
-                raise InvalidInputError(f"DMP parameter {name} must be a positive number, got {value!r}")
+            check_number(f"DMP parameter {name}", getattr(self, name), minimum=0.0, strict_minimum=True)
 
 
 def phase(t: np.ndarray, tau: float, alpha1: float) -> np.ndarray:
@@ -126,14 +124,26 @@ def linear_response(t: np.ndarray, tau: float, params: DMPParameters,
     return state[:, 0, :], state[:, 1, :]
 
 
-def minimum_jerk_blend(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Minimum-jerk blend b(u) = 10u^3 - 15u^4 + 6u^5 on u in [0, 1] and its derivatives.
+def minimum_jerk(s: np.ndarray) -> np.ndarray:
+    """Minimum-jerk profile b(s) = 10 s^3 - 15 s^4 + 6 s^5 of the progress ``s`` (any shape,
+    clipped to [0, 1]: 0 before the motion, 1 after it); same shape as ``s``, unitless.
 
-    Returns ``b, db/du, d2b/du2``, each (T,). b(0) = 0, b(1) = 1, with zero
-    first and second derivatives at both ends.
+    The one implementation (the DMP's terminal correction, the synthetic demonstrations and the
+    pouring and drawing tasks' plans all use it); derivatives: :func:`minimum_jerk_blend`.
     """
-    u = np.asarray(u, dtype=float)
-    return (u**3 * (10.0 - 15.0 * u + 6.0 * u * u),
+    s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
+    return s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+def minimum_jerk_blend(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Minimum-jerk blend b(u) (:func:`minimum_jerk`) and its derivatives db/du, d2b/du2.
+
+    ``u`` of any shape, clipped to [0, 1] (outside it the blend is at rest: derivatives 0);
+    returns three arrays of that shape. b(0) = 0, b(1) = 1, with zero first and second
+    derivatives at both ends.
+    """
+    u = np.clip(np.asarray(u, dtype=float), 0.0, 1.0)
+    return (minimum_jerk(u),
             30.0 * u**2 * (1.0 - u) ** 2,
             60.0 * u * (1.0 - u) * (1.0 - 2.0 * u))
 

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ConvergenceWarning, InvalidInputError
+from .validation import check_int
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
 _EPS = 10.0 * np.finfo(float).eps
@@ -265,16 +266,12 @@ def fit_gmm(X: np.ndarray, n_components: int, *, rng: np.random.Generator | int 
     best of several k-means++ seeds (highest log-likelihood) is kept.
     """
     X = _check_data(X)
-    if isinstance(n_components, bool) or not isinstance(n_components, (int, np.integer)):
-        raise InvalidInputError(f"n_components must be an int, got {n_components!r}")
-    if n_components < 1:
-        raise InvalidInputError(f"n_components must be >= 1, got {n_components}")
+    n_components = check_int("n_components", n_components, minimum=1)
     if X.shape[0] < n_components:
         raise InvalidInputError(
             f"cannot fit {n_components} components to {X.shape[0]} samples"
         )
-    if n_init < 1:
-        raise InvalidInputError(f"n_init must be >= 1, got {n_init}")
+    n_init = check_int("n_init", n_init, minimum=1)
     rng = np.random.default_rng(rng)
     centre = X.mean(axis=0)
     scale = X.std(axis=0)
@@ -303,10 +300,7 @@ def fit_gmm_bic(X: np.ndarray, max_components: int, *,
     :func:`fit_gmm`. Each K gets its own child seed, so a sweep is reproducible.
     """
     X = _check_data(X)
-    if isinstance(max_components, bool) or not isinstance(max_components, (int, np.integer)):
-        raise InvalidInputError(f"max_components must be an int, got {max_components!r}")
-    if max_components < 1:
-        raise InvalidInputError(f"max_components must be >= 1, got {max_components}")
+    max_components = check_int("max_components", max_components, minimum=1)
     rng = np.random.default_rng(rng)
     seeds = rng.integers(0, 2**63 - 1, size=max_components)
     scores = np.full(max_components, np.inf)

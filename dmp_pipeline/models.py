@@ -82,22 +82,10 @@ from .gmm import bic_score, fit_gmm, fit_gmm_bic
 from .gmr import gmr_batch, gmr_mean_batch
 from .npz_format import load_npz_checked, require_keys, save_npz_atomic
 from .trajectory import Trajectory, check_space, version1_space
+from .validation import check_dt, check_duration, check_int, check_positive, check_samples, check_vector, is_number
 
 MODEL_FORMAT = "baxter-lfd/dmp-model"
 MODEL_VERSION = 2
-
-
-def _positive(name: str, value, *, integer: bool = False, allow_none: bool = False):
-    if value is None and allow_none:
-        return None
-    if integer:
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-            raise InvalidInputError(f"{name} must be an integer >= 1, got {value!r}")
-        return int(value)
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
-            or not np.isfinite(value) or value <= 0:
-        raise InvalidInputError(f"{name} must be a positive number, got {value!r}")
-    return float(value)
 
 
 def unit_scaling_mask(demos: DemoSet, threshold: float, ratio: float) -> np.ndarray:
@@ -107,6 +95,25 @@ def unit_scaling_mask(demos: DemoSet, threshold: float, ratio: float) -> np.ndar
     small = np.any(np.abs(amplitudes) < threshold + ratio * excursions, axis=0)
     mixed_sign = np.any(amplitudes > 0, axis=0) & np.any(amplitudes < 0, axis=0)
     return small | mixed_sign
+
+
+def forcing_training_data(demos: DemoSet, params: DMPParameters,
+                          unit_scaling: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The training data of eq. (5) from every demonstration, as :meth:`DMPModel.fit` uses it.
+
+    Each demo is time-normalised by its own duration tau; its spatial scale is
+    theta_T - theta_1 per DOF, or 1 for the DOFs flagged in ``unit_scaling`` (n_dof,) bool.
+    Returns phases zeta_3 (N,), forcing targets f (N, n_dof) and the index of the
+    demonstration each sample comes from (N,) int, N = the demos' total number of samples.
+    """
+    phases, targets, owners = [], [], []
+    for index, kin in enumerate(demos.kinematics()):
+        tau = kin.duration
+        scale = np.where(unit_scaling, 1.0, kin.q[-1] - kin.q[0])
+        phases.append(phase(kin.t, tau, params.alpha1))
+        targets.append(forcing_targets(kin.t, kin.q, kin.qd, kin.qdd, tau, params, scale))
+        owners.append(np.full(kin.t.size, index))
+    return np.concatenate(phases), np.concatenate(targets), np.concatenate(owners)
 
 
 class DMPModel:
@@ -142,8 +149,8 @@ class DMPModel:
 
     def _validate_params(self) -> None:
         self.dmp_parameters  # noqa: B018 - validates l1, l2, alpha1, alpha2
-        _positive("amplitude_threshold", self.amplitude_threshold)
-        if not (isinstance(self.amplitude_ratio, (int, float)) and 0 <= self.amplitude_ratio < 1):
+        check_positive("amplitude_threshold", self.amplitude_threshold)
+        if not (is_number(self.amplitude_ratio) and 0 <= self.amplitude_ratio < 1):
             raise InvalidInputError(
                 f"amplitude_ratio must be in [0, 1), got {self.amplitude_ratio!r}")
 
@@ -159,16 +166,8 @@ class DMPModel:
         params = self.dmp_parameters
         self.unit_scaling_ = unit_scaling_mask(demos, self.amplitude_threshold,
                                                self.amplitude_ratio)
-        phases, targets, owners = [], [], []
-        for index, kin in enumerate(demos.kinematics()):
-            tau = kin.duration
-            scale = np.where(self.unit_scaling_, 1.0, kin.q[-1] - kin.q[0])
-            phases.append(phase(kin.t, tau, params.alpha1))
-            targets.append(forcing_targets(kin.t, kin.q, kin.qd, kin.qdd, tau, params, scale))
-            owners.append(np.full(kin.t.size, index))
-        self.phase_data_ = np.concatenate(phases)
-        self.forcing_data_ = np.concatenate(targets)
-        self.demo_index_ = np.concatenate(owners)
+        self.phase_data_, self.forcing_data_, self.demo_index_ = forcing_training_data(
+            demos, params, self.unit_scaling_)
         if not np.all(np.isfinite(self.forcing_data_)):
             raise InvalidInputError("forcing targets are not finite: check the demonstrations")
         self.n_dof_ = demos.n_dof
@@ -204,19 +203,11 @@ class DMPModel:
         return self._predict_forcing(xi)
 
     def _vector(self, name: str, value, default: np.ndarray) -> np.ndarray:
+        """``value`` as finite floats (n_dof,) (:func:`~dmp_pipeline.validation.check_vector`), or
+        a copy of ``default`` for None."""
         if value is None:
             return default.copy()
-        try:
-            array = np.array(value, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            raise InvalidInputError(f"{name} must be {self.n_dof_} numbers, got {value!r}") from None
-        if array.size != self.n_dof_:
-            raise InvalidInputError(
-                f"{name} has {array.size} values but the model has {self.n_dof_} DOF"
-            )
-        if not np.all(np.isfinite(array)):
-            raise InvalidInputError(f"{name} contains NaN or inf")
-        return array
+        return check_vector(name, [value] if is_number(value) else value, self.n_dof_)
 
     def rollout(self, start: Sequence[float] | None = None, goal: Sequence[float] | None = None,
                 duration: float | None = None, dt: float = 0.001) -> Trajectory:
@@ -243,9 +234,9 @@ class DMPModel:
         self._check_fitted()
         start = self._vector("start", start, self.start_)
         goal = self._vector("goal", goal, self.goal_)
-        duration = self.duration_ if duration is None else _positive("duration", duration)
-        dt = _positive("dt", dt)
-        n_samples = max(int(round(duration / dt)) + 1, 2)
+        duration = self.duration_ if duration is None else check_duration("duration", duration)
+        dt = check_dt("dt", dt)
+        n_samples = max(check_samples("rollout", duration, dt), 2)
         t = np.linspace(0.0, duration, n_samples)
         params = self.dmp_parameters
         scale = np.where(self.unit_scaling_, 1.0, goal - start)
@@ -304,7 +295,7 @@ class DMPModel:
                             else version1_space(model.names_))
             model.start_ = np.asarray(arrays["start"], float)
             model.goal_ = np.asarray(arrays["goal"], float)
-            model.duration_ = float(arrays["duration"])
+            model.duration_ = check_duration("duration", float(arrays["duration"]))
             model.unit_scaling_ = np.asarray(arrays["unit_scaling"], bool)
             for name in ("start_", "goal_", "unit_scaling_"):
                 if getattr(model, name).shape != (model.n_dof_,):
@@ -386,17 +377,17 @@ class GMMDMP(DMPModel):
 
     def _validate_params(self) -> None:
         super()._validate_params()
-        _positive("max_components", self.max_components, integer=True)
-        _positive("n_components", self.n_components, integer=True, allow_none=True)
-        _positive("reg_covar", self.reg_covar)
+        check_int("max_components", self.max_components, minimum=1)
+        if self.n_components is not None:
+            check_int("n_components", self.n_components, minimum=1)
+        check_positive("reg_covar", self.reg_covar)
         if self.phase_coordinate not in ("log", "linear"):
             raise InvalidInputError(
                 f"phase_coordinate must be 'log' or 'linear', got {self.phase_coordinate!r}")
-        _positive("tol", self.tol)
-        _positive("max_iter", self.max_iter, integer=True)
-        _positive("n_init", self.n_init, integer=True)
-        if isinstance(self.random_state, bool) or not isinstance(self.random_state, (int, np.integer)):
-            raise InvalidInputError(f"random_state must be an int, got {self.random_state!r}")
+        check_positive("tol", self.tol)
+        check_int("max_iter", self.max_iter, minimum=1)
+        check_int("n_init", self.n_init, minimum=1)
+        check_int("random_state", self.random_state)
 
     def gmm_input(self, xi: np.ndarray) -> np.ndarray:
         """Map phases zeta_3 (T,) to the GMM's input coordinate (see ``phase_coordinate``)."""
@@ -526,9 +517,8 @@ class LWRDMP(DMPModel):
 
     def _validate_params(self) -> None:
         super()._validate_params()
-        if _positive("n_basis", self.n_basis, integer=True) < 2:
-            raise InvalidInputError(f"n_basis must be >= 2, got {self.n_basis}")
-        _positive("width", self.width)
+        check_int("n_basis", self.n_basis, minimum=2)
+        check_positive("width", self.width)
 
     def _activations(self, xi: np.ndarray) -> np.ndarray:
         """Unnormalised Gaussians psi_i(xi) of eq. (7), shape (T, n_basis), max-shifted."""

@@ -11,12 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from .demos import DemoSet
+from .dmp import minimum_jerk
 from .errors import InvalidInputError
-
-
-def minimum_jerk(s: np.ndarray) -> np.ndarray:
-    """Minimum-jerk profile 10 s^3 - 15 s^4 + 6 s^5 on s in [0, 1]."""
-    return s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
 
 
 def synthetic_demos(n_demos: int = 5, n_dof: int = 7, n_samples: int = 1000, *,

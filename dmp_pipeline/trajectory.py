@@ -38,6 +38,7 @@ import numpy as np
 
 from .errors import InvalidInputError
 from .npz_format import load_npz_checked, require_keys, save_npz_atomic
+from .validation import check_duration, check_sample_count
 
 TRAJECTORY_FORMAT = "baxter-lfd/trajectory"
 TRAJECTORY_VERSION = 2
@@ -90,7 +91,9 @@ class Trajectory:
     Attributes
     ----------
     t : ndarray of shape (T,)
-        Sample times in seconds, strictly increasing, starting at 0 for a rollout.
+        Sample times in seconds, strictly increasing, starting at 0 for a rollout; at most
+        :data:`~dmp_pipeline.validation.MAX_SAMPLES` samples over at most
+        :data:`~dmp_pipeline.validation.MAX_DURATION` s.
     q : ndarray of shape (T, n_dof)
         Positions (rad in joint space, m in task space; the demonstrations' unit).
     qd : ndarray of shape (T, n_dof)
@@ -131,6 +134,8 @@ class Trajectory:
                 raise InvalidInputError(f"trajectory {name} contains NaN or inf")
         if t.size > 1 and np.any(np.diff(t) <= 0):
             raise InvalidInputError("trajectory times must be strictly increasing")
+        check_sample_count("trajectory", t.size)
+        check_duration("trajectory duration", float(t[-1] - t[0]), zero_ok=True)
         space = check_space(self.space)
         names = dof_names(self.names, arrays["q"].shape[1], space)
         object.__setattr__(self, "t", t)

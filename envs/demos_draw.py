@@ -50,6 +50,7 @@ import mujoco
 import numpy as np
 
 from dmp_pipeline import DemoSet
+from dmp_pipeline.dmp import minimum_jerk
 from dmp_pipeline.trajectory import TASK_SPACE_NAMES
 
 from .draw import BaxterDrawEnv
@@ -62,7 +63,6 @@ from .tasks.draw import (
     TARGET_AMPLITUDE,
     TARGET_Y_END,
     TARGET_Y_START,
-    min_jerk,
     on_paper,
     target_x,
     task_to_joint_reference,
@@ -239,7 +239,7 @@ def plan_drawing(rng: np.random.Generator, config: DemonstratorConfig | None = N
     s = np.clip((t - cfg.hold_start) / drawing_time, 0.0, 1.0)
     k = np.arange(1, 4)
     warped = s + (warp[None, :] * np.sin(np.pi * k[None, :] * s[:, None]) / (np.pi * k[None, :])).sum(axis=1)
-    progress = min_jerk(warped)
+    progress = minimum_jerk(warped)
     y = TARGET_Y_START + (TARGET_Y_END - TARGET_Y_START) * progress
     x = target_x(y, amplitude)
     window = np.sin(np.pi * s) ** 2

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dmp_pipeline import DemoSet
+from dmp_pipeline.validation import check_int
 
 from .kinesthetic import Recording, guide
 from .pour import BaxterPourEnv
@@ -254,8 +255,7 @@ def record_pours(n: int = 5, seed: int = 0, *, config: PourDemonstratorConfig | 
     progress : callable, optional
         Called as ``progress(done, n)`` after each demonstration (progress bars).
     """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n must be an integer >= 1, got {n!r}")
+    n = check_int("n", n, minimum=1)
     cfg = config or PourDemonstratorConfig()
     env = env if env is not None else BaxterPourEnv()
     physics = env.unwrapped.physics

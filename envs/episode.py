@@ -30,12 +30,13 @@ from threadpoolctl import threadpool_limits
 
 from dmp_pipeline.control import AdaptiveNeuralController, EpisodeLog
 from dmp_pipeline.errors import InvalidInputError
+from dmp_pipeline.validation import is_number
 
 
 def _control_dt(unwrapped: Any) -> float:
     for name in ("control_dt", "dt"):
         value = getattr(unwrapped, name, None)
-        if isinstance(value, (int, float)) and math.isfinite(value) and value > 0:
+        if is_number(value) and math.isfinite(value) and value > 0:
             return float(value)
     raise InvalidInputError(f"{type(unwrapped).__name__} has no control step (an attribute control_dt or dt in s)")
 

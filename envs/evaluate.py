@@ -11,7 +11,6 @@ with :func:`dmp_pipeline.control.tracking_metrics`, and asks the task for its ow
 from __future__ import annotations
 
 import importlib
-import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -28,6 +27,7 @@ from dmp_pipeline.control import (
     tracking_metrics,
 )
 from dmp_pipeline.errors import InvalidInputError
+from dmp_pipeline.validation import check_duration
 
 from .robot.controllers import CONTROLLERS, make_controller
 
@@ -170,9 +170,7 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
 
     if isinstance(controller, str) and controller not in CONTROLLERS:
         raise InvalidInputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
-    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (
-            math.isfinite(duration) and duration > 0):
-        raise InvalidInputError(f"duration must be a number of s > 0, got {duration!r}")
+    duration = check_duration("duration", duration)
     env = make_env(env_id, duration, env_kwargs)
     try:
         unwrapped = env.unwrapped

@@ -16,6 +16,7 @@ import numpy as np
 
 from dmp_pipeline import Trajectory
 from dmp_pipeline.errors import InvalidInputError
+from dmp_pipeline.validation import check_dt, check_duration, check_samples
 
 
 class ReferenceInputError(InvalidInputError):
@@ -62,12 +63,17 @@ class JointReference:
         """Resample ``trajectory`` (times from 0) onto ``k * control_dt``, k = 0..duration/control_dt.
 
         Beyond the trajectory's last time, the last position is held and the
-        velocity and acceleration are zero.
+        velocity and acceleration are zero. ``control_dt`` and ``duration`` are in s; a grid of
+        more than :data:`~dmp_pipeline.validation.MAX_SAMPLES` samples, or a ``duration`` above
+        :data:`~dmp_pipeline.validation.MAX_DURATION`, raises :class:`ReferenceInputError`
+        before anything is allocated.
         """
         if trajectory.n_dof != n_joints:
             raise ReferenceInputError(
                 f"reference has {trajectory.n_dof} joints, the environment needs {n_joints}")
-        n_steps = int(round(duration / control_dt))
+        control_dt = check_dt("control_dt", control_dt, error=ReferenceInputError)
+        duration = check_duration("reference duration", duration, zero_ok=True, error=ReferenceInputError)
+        n_steps = check_samples("reference", duration, control_dt, error=ReferenceInputError) - 1
         grid = np.arange(n_steps + 1) * control_dt
         t = trajectory.t - trajectory.t[0]
         inside = grid <= t[-1] + 1e-12

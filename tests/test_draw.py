@@ -16,6 +16,7 @@ from gymnasium.utils.env_checker import check_env
 
 import envs.draw as draw_env_module
 from dmp_pipeline import GMMDMP, DemoSet
+from dmp_pipeline.dmp import minimum_jerk
 from envs.demos_draw import (
     TASK_NAMES,
     DemonstratorConfig,
@@ -44,7 +45,6 @@ from envs.tasks.draw import (
     curve_error,
     ideal_tool_path,
     mean_squared_jerk,
-    min_jerk,
     on_paper,
     path_error,
     target_curve,
@@ -198,7 +198,7 @@ def test_ink_is_empty_at_reset(env, reproduction):
 def test_ink_appears_only_while_touching(env):
     """The pen hovers 15 mm above the paper for 0.8 s, then comes down and draws."""
     t, path = ideal_tool_path(duration=2.0, hold_start=0.0, hold_end=0.2)
-    lift = 0.015 * (1.0 - min_jerk((t - 0.8) / 0.4))
+    lift = 0.015 * (1.0 - minimum_jerk((t - 0.8) / 0.4))
     path = path + np.column_stack([np.zeros_like(t), np.zeros_like(t), lift])
     info, recorder = run(env, task_to_joint_reference(env.unwrapped.model, (t, path)))
     tasks = np.array(recorder.tasks)

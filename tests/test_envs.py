@@ -160,3 +160,64 @@ def test_async_vector_env_steps():
         assert reward.shape == (2,) and np.all(np.isfinite(obs["qvel"]))
     finally:
         vector.close()
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_cached_default_reference_is_read_only_and_envs_share_nothing_writeable(env_id):
+    """The solved default reference is cached (per kinematic model, or per duration for the pour)
+    and shared by every env; its arrays are read-only, and each env resamples its own copy."""
+    first, second = make(env_id), make(env_id)
+    try:
+        shared = [e.unwrapped.task.default_reference(e.unwrapped.physics) for e in (first, second)]
+        assert shared[0] is shared[1]
+        for name in ("t", "q", "qd", "qdd"):
+            array = getattr(shared[0], name)
+            assert not array.flags.writeable, name
+            with pytest.raises(ValueError, match="read-only"):
+                array[0] = 1.0
+        for e in (first, second):
+            e.reset(seed=0)
+        reachable = [[getattr(shared[i], n) for n in ("t", "q", "qd", "qdd")]
+                     + [e.unwrapped.reference.q, e.unwrapped.reference.qd, e.unwrapped.reference.qdd]
+                     for i, e in enumerate((first, second))]
+        for a in reachable[0]:
+            for b in reachable[1]:
+                if np.shares_memory(a, b):
+                    assert not a.flags.writeable and not b.flags.writeable
+        before = second.unwrapped.reference.q.copy()
+        first.unwrapped.reference.q[:] += 1.0
+        np.testing.assert_array_equal(second.unwrapped.reference.q, before)
+    finally:
+        first.close()
+        second.close()
+
+
+def test_reference_cache_keys_on_kinematics_and_arguments_and_is_bounded():
+    from envs.tasks.base import ReferenceCache, kinematic_key
+
+    calls = []
+
+    def build(model, duration):
+        calls.append(duration)
+        t = np.linspace(0.0, duration, 3)
+        return Trajectory(t, np.zeros((3, 7)), np.zeros((3, 7)), np.zeros((3, 7)))
+
+    cache = ReferenceCache(build, maxsize=2)
+    env = make("BaxterTrack-v0")
+    try:
+        model = env.unwrapped.physics.model
+        assert cache(model, 1.0) is cache(model, 1.0) and calls == [1.0]
+        cache(model, 2.0)
+        cache(model, 3.0)                       # evicts 1.0, the least recently used
+        cache(model, 1.0)
+        assert calls == [1.0, 2.0, 3.0, 1.0]
+        key = kinematic_key(model)
+        model.body_pos[1, 0] += 0.01            # other kinematics: another key, another reference
+        try:
+            assert kinematic_key(model) != key
+            cache(model, 1.0)
+            assert calls[-1] == 1.0 and len(calls) == 5
+        finally:
+            model.body_pos[1, 0] -= 0.01
+    finally:
+        env.close()

@@ -500,8 +500,8 @@ def test_bad_gmm_dmp_hyper_parameters(small_demos, kwargs, message):
 
 
 @pytest.mark.parametrize("kwargs,message", [
-    ({"n_basis": 1}, "n_basis must be >= 2"),
-    ({"n_basis": 0}, "n_basis must be an integer >= 1"),
+    ({"n_basis": 1}, "n_basis must be an integer >= 2, got 1"),
+    ({"n_basis": 0}, "n_basis must be an integer >= 2, got 0"),
     ({"width": 0.0}, "width must be a positive number"),
     ({"l2": 0.0}, "DMP parameter l2 must be a positive number"),
 ])
@@ -536,9 +536,9 @@ def test_use_before_fit(tmp_path, make):
 
 
 @pytest.mark.parametrize("kwargs,message", [
-    ({"goal": [0.1, 0.2, 0.3]}, "goal has 3 values but the model has 2 DOF"),
-    ({"goal": [0.1]}, "goal has 1 values but the model has 2 DOF"),
-    ({"start": np.zeros(4)}, "start has 4 values but the model has 2 DOF"),
+    ({"goal": [0.1, 0.2, 0.3]}, "goal must have 2 values, got 3"),
+    ({"goal": [0.1]}, "goal must have 2 values, got 1"),
+    ({"start": np.zeros(4)}, "start must have 2 values, got 4"),
     ({"goal": [np.nan, 0.0]}, "goal contains NaN or inf"),
     ({"start": [0.0, np.inf]}, "start contains NaN or inf"),
     ({"goal": "up"}, "goal must be 2 numbers"),
@@ -595,5 +595,5 @@ def test_more_components_than_samples_and_bad_n_init():
     X = np.random.default_rng(0).normal(size=(4, 2))
     with pytest.raises(InvalidInputError, match="cannot fit 5 components to 4 samples"):
         gmm.fit_gmm(X, 5)
-    with pytest.raises(InvalidInputError, match="n_init must be >= 1"):
+    with pytest.raises(InvalidInputError, match="n_init must be an integer >= 1, got 0"):
         gmm.fit_gmm(X, 2, n_init=0)

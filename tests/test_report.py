@@ -201,7 +201,7 @@ def test_foreign_or_broken_manifest(tmp_path, text, message):
 
 @pytest.mark.parametrize("dpi", [0, -5, 1.5, True])
 def test_bad_dpi(small_run_dir, dpi):
-    with pytest.raises(InvalidInputError, match="dpi must be a positive int"):
+    with pytest.raises(InvalidInputError, match=f"dpi must be an integer >= 1, got {dpi!r}"):
         make_report(small_run_dir, dpi=dpi)
 
 

@@ -64,7 +64,7 @@ import mujoco
 import numpy as np
 
 from ..errors import InvalidInputError
-from ..validation import check_number, check_per_joint
+from ..validation import check_number, check_per_joint, check_positive
 from . import _kernels as K
 from .rbf import (
     FastDynamicsNetworks,
@@ -260,8 +260,7 @@ class AdaptiveNeuralController:
         self.gains = gains or ControllerGains()
         self.k1 = check_per_joint("k1", self.gains.k1, n)
         self.k2 = check_per_joint("k2", self.gains.k2, n)
-        if not (math.isfinite(self.gains.barrier) and self.gains.barrier > 0):
-            raise InvalidInputError(f"barrier gain must be finite and > 0, got {self.gains.barrier!r}")
+        check_positive("barrier gain", self.gains.barrier)
         self.envelope = envelope or Envelope()
         self.network = network or NetworkConfig()
         if implementation not in ("fast", "plain"):

@@ -104,6 +104,7 @@ import numpy as np
 from scipy.linalg import blas
 
 from ..errors import InvalidInputError
+from ..validation import check_choice, check_int, check_number, check_positive, check_vector
 from . import _kernels
 
 #: Networks in the order of the rows returned by ``estimate``: M-hat v_d_dot, C-hat v_d, G-hat, r-hat.
@@ -178,15 +179,8 @@ def grid_activations(factors: np.ndarray, out: np.ndarray | None = None) -> np.n
 
 
 def _vector(name: str, value: object, size: int | None = None) -> np.ndarray:
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"{name} must be numbers, got {value!r}") from None
-    if array.ndim != 1 or (size is not None and array.shape != (size,)):
-        expected = f"({size},)" if size is not None else "(m,)"
-        raise InvalidInputError(f"{name} must have shape {expected}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise InvalidInputError(f"{name} contains NaN or inf")
+    """:func:`~dmp_pipeline.validation.check_vector`, read-only (a grid's bounds never change)."""
+    array = check_vector(name, value, size)
     array.setflags(write=False)
     return array
 
@@ -216,13 +210,11 @@ class GridSpec:
         if np.any(upper <= lower):
             raise InvalidInputError(f"grid upper must exceed lower in every dimension, got "
                                     f"lower={lower.tolist()}, upper={upper.tolist()}")
-        if isinstance(self.nodes, bool) or not isinstance(self.nodes, (int, np.integer)) or self.nodes < 2:
-            raise InvalidInputError(f"grid nodes must be an integer >= 2, got {self.nodes!r}")
-        if not (isinstance(self.width, (int, float)) and math.isfinite(self.width) and self.width > 0):
-            raise InvalidInputError(f"grid width must be a finite number > 0, got {self.width!r}")
+        nodes = check_int("grid nodes", self.nodes, minimum=2)
+        check_positive("grid width", self.width)
         object.__setattr__(self, "lower", lower)
         object.__setattr__(self, "upper", upper)
-        object.__setattr__(self, "nodes", int(self.nodes))
+        object.__setattr__(self, "nodes", nodes)
 
     @property
     def n_dims(self) -> int:
@@ -437,13 +429,9 @@ class NetworkConfig:
 
     def __post_init__(self) -> None:
         for name in ("gamma_m", "gamma_c", "gamma_g", "gamma_r", "rho_m", "rho_c", "rho_g", "rho_r"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise InvalidInputError(f"network {name} must be a finite number >= 0, got {value!r}")
-        if self.weight_dtype not in ("float32", "float64"):
-            raise InvalidInputError(f"weight_dtype must be 'float32' or 'float64', got {self.weight_dtype!r}")
-        if isinstance(self.flush_every, bool) or not isinstance(self.flush_every, int) or self.flush_every < 1:
-            raise InvalidInputError(f"flush_every must be an integer >= 1, got {self.flush_every!r}")
+            check_number(f"network {name}", getattr(self, name), minimum=0.0)
+        check_choice("weight_dtype", self.weight_dtype, ("float32", "float64"))
+        object.__setattr__(self, "flush_every", check_int("flush_every", self.flush_every, minimum=1))
 
     def gamma(self, network: str) -> float:
         """``Gamma`` of a network (``"M"``, ``"C"``, ``"G"`` or ``"r"``)."""
@@ -480,11 +468,9 @@ class _DynamicsNetworksBase:
         dims = {b.n_dims for b in blocks}
         if len(dims) != 1:
             raise InvalidInputError(f"input blocks must all have n dimensions, got {sorted(dims)}")
-        if not (math.isfinite(dt) and dt > 0):
-            raise InvalidInputError(f"dt must be a finite number of seconds > 0, got {dt!r}")
+        self.dt = check_positive("dt", dt, unit="s")
         self.blocks = tuple(blocks)
         self.n = dims.pop()
-        self.dt = float(dt)
         self.config = config
         self.bases = {name: CrossGridRBF([self.blocks[b] for b in NETWORK_BLOCKS[name]]) for name in NETWORKS}
 

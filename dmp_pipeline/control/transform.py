@@ -43,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidInputError
+from ..validation import check_positive
 
 #: Default clamp margin of :func:`clamp_ratio`: z is kept 1% of the bound inside the interval.
 DEFAULT_CLAMP_MARGIN = 0.01
@@ -72,9 +73,7 @@ class Envelope:
 
     def __post_init__(self) -> None:
         for name in ("delta0", "delta_inf", "a", "sigma"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise InvalidInputError(f"envelope {name} must be a finite number > 0, got {value!r}")
+            check_positive(f"envelope {name}", getattr(self, name))
         if self.delta_inf > self.delta0:
             raise InvalidInputError(
                 f"envelope delta_inf ({self.delta_inf}) must not exceed delta0 ({self.delta0})")

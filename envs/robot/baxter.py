@@ -81,6 +81,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from dmp_pipeline.validation import check_number, check_per_joint
+
 __all__ = [
     "ACTUATOR_NAMES",
     "ARM_JOINTS",
@@ -245,17 +247,8 @@ _RGBA_PAYLOAD = (0.2, 0.4, 0.9, 1.0)
 # ----------------------------------------------------------------------------------------------
 
 def _per_joint(name: str, value: float | Sequence[float]) -> tuple[float, ...]:
-    """Broadcast a scalar or validate a 7-sequence of non-negative finite numbers."""
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim == 0:
-        arr = np.full(len(ARM_JOINTS), float(arr))
-    if arr.shape != (len(ARM_JOINTS),):
-        raise InvalidConfigError(
-            f"{name} must be a scalar or a sequence of {len(ARM_JOINTS)} values (s0..w2); "
-            f"got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        raise InvalidConfigError(f"{name} must be finite and >= 0; got {arr.tolist()}")
-    return tuple(float(v) for v in arr)
+    """A scalar (broadcast) or 7 values (s0..w2), finite and >= 0, as a 7-tuple of float."""
+    return tuple(check_per_joint(name, value, len(ARM_JOINTS), positive=False, error=InvalidConfigError).tolist())
 
 
 @dataclass(frozen=True)
@@ -293,15 +286,11 @@ class BaxterConfig:
     timestep: float = 0.001
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.payload_mass) and self.payload_mass >= 0):
-            raise InvalidConfigError(f"payload_mass must be finite and >= 0 kg; got {self.payload_mass}")
-        if not (math.isfinite(self.payload_radius) and self.payload_radius > 0):
-            raise InvalidConfigError(f"payload_radius must be finite and > 0 m; got {self.payload_radius}")
-        if not (math.isfinite(self.s1_effort_limit) and self.s1_effort_limit > 0):
-            raise InvalidConfigError(
-                f"s1_effort_limit must be finite and > 0 N·m; got {self.s1_effort_limit}")
-        if not (math.isfinite(self.timestep) and self.timestep > 0):
-            raise InvalidConfigError(f"timestep must be finite and > 0 s; got {self.timestep}")
+        positive = {"minimum": 0.0, "strict_minimum": True, "error": InvalidConfigError}
+        check_number("payload_mass", self.payload_mass, minimum=0.0, unit="kg", error=InvalidConfigError)
+        check_number("payload_radius", self.payload_radius, unit="m", **positive)
+        check_number("s1_effort_limit", self.s1_effort_limit, unit="N·m", **positive)
+        check_number("timestep", self.timestep, unit="s", **positive)
         for name in ("damping", "armature", "frictionloss"):
             _per_joint(name, getattr(self, name))
 
@@ -603,8 +592,7 @@ def set_payload_mass(model: mujoco.MjModel, mass: float, radius: float | None = 
     scratch : mujoco.MjData, optional
         Scratch data for ``mj_setConst`` (its state is overwritten); a new one if omitted.
     """
-    if not (math.isfinite(mass) and mass >= 0):
-        raise InvalidConfigError(f"payload mass must be finite and >= 0 kg; got {mass}")
+    check_number("payload mass", mass, minimum=0.0, unit="kg", error=InvalidConfigError)
     body = _id(model, mujoco.mjtObj.mjOBJ_BODY, PAYLOAD_BODY)
     if radius is None:
         radius = float(model.geom_size[_id(model, mujoco.mjtObj.mjOBJ_GEOM, PAYLOAD_BODY), 0])

@@ -36,6 +36,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from dmp_pipeline.errors import InvalidInputError
+from dmp_pipeline.validation import check_int, check_number, check_positive
 
 from .baxter import TOOL_SITE, get_handles
 
@@ -137,14 +138,10 @@ class IKOptions:
     posture_gain: float = 0.1
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.posture_gain) and 0 <= self.posture_gain <= 1):
-            raise IKInputError(f"IKOptions.posture_gain must be in [0, 1]; got {self.posture_gain}")
+        check_number("IKOptions.posture_gain", self.posture_gain, minimum=0.0, maximum=1.0, error=IKInputError)
         for name in ("tol", "rot_tol", "damping", "rot_weight", "max_update_norm"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise IKInputError(f"IKOptions.{name} must be finite and > 0; got {value}")
-        if int(self.max_steps) != self.max_steps or self.max_steps < 1:
-            raise IKInputError(f"IKOptions.max_steps must be an integer >= 1; got {self.max_steps}")
+            check_positive(f"IKOptions.{name}", getattr(self, name), error=IKInputError)
+        check_int("IKOptions.max_steps", self.max_steps, minimum=1, error=IKInputError)
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,9 @@ file implementing these methods.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import dataclasses
+from collections import OrderedDict
+from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -38,6 +40,55 @@ class TaskCheck:
     threshold: float
     passed: bool
     note: str = ""
+
+
+def read_only(trajectory: Trajectory) -> Trajectory:
+    """A copy of ``trajectory`` whose arrays ``t``, ``q``, ``qd``, ``qdd`` are read-only.
+
+    For references handed out from a cache: a caller cannot change them in place for every
+    other environment that shares them (``trajectory.q[0] = ...`` raises ``ValueError``)."""
+    copy = dataclasses.replace(trajectory, t=np.array(trajectory.t), q=np.array(trajectory.q),
+                               qd=np.array(trajectory.qd), qdd=np.array(trajectory.qdd))
+    for array in (copy.t, copy.q, copy.qd, copy.qdd):
+        array.setflags(write=False)
+    return copy
+
+
+def kinematic_key(model: mujoco.MjModel) -> bytes:
+    """What makes ``model``'s kinematics (and so its IK solutions) what they are, as bytes:
+    every body's position and orientation and every joint's range."""
+    return np.concatenate([model.body_pos.ravel(), model.body_quat.ravel(), model.jnt_range.ravel()]).tobytes()
+
+
+class ReferenceCache:
+    """A cache of the read-only references ``build(model, *args) -> Trajectory`` per kinematic
+    model (:func:`kinematic_key`) and arguments, least recently used first out.
+
+    Environments with the same kinematics share one solved reference (IK along a path takes
+    ~0.1-1 s); each gets the same :func:`read_only` :class:`Trajectory`, so none can change it
+    for the others. The cache keeps no model alive (it stores keys, not models).
+    """
+
+    def __init__(self, build: Callable[..., Trajectory], maxsize: int = 4) -> None:
+        self._build = build
+        self._maxsize = int(maxsize)
+        self._entries: OrderedDict[tuple[bytes, tuple[Hashable, ...]], Trajectory] = OrderedDict()
+
+    def __call__(self, model: mujoco.MjModel, *args: Hashable) -> Trajectory:
+        """The reference for ``model`` and ``args`` (built on first use)."""
+        key = (kinematic_key(model), args)
+        if key in self._entries:
+            self._entries.move_to_end(key)
+            return self._entries[key]
+        reference = read_only(self._build(model, *args))
+        self._entries[key] = reference
+        while len(self._entries) > self._maxsize:
+            self._entries.popitem(last=False)
+        return reference
+
+    def clear(self) -> None:
+        """Forget every cached reference."""
+        self._entries.clear()
 
 
 def add_table(spec: mujoco.MjSpec, top_z: float = TABLE_TOP_Z) -> None:
@@ -109,9 +160,20 @@ class Task:
         """The reference used when ``reset`` gets none."""
         raise NotImplementedError
 
+    def check_options(self, options: Mapping[str, Any]) -> dict[str, Any]:
+        """The task's own reset options (keys of :attr:`option_keys` that were given), validated.
+
+        Called by ``reset`` before it changes anything, so a bad value leaves the environment
+        as it was: raise :class:`envs.base.OptionError` naming the key. Must not change the
+        task's or the simulation's state. The returned values are what
+        :meth:`initialize_episode` gets. Default: the options as given.
+        """
+        return dict(options)
+
     def initialize_episode(self, physics: BaxterPhysics, rng: np.random.Generator,
                            options: dict[str, Any]) -> None:
-        """Set the task's initial state (after the arm's state is set, before ``mj_forward``)."""
+        """Set the task's initial state (after the arm's state is set, before ``mj_forward``);
+        ``options`` are the task's own, as :meth:`check_options` returned them."""
 
     def observation_space(self) -> spaces.Box:
         """Space of the ``task`` observation entry."""

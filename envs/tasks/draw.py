@@ -71,7 +71,6 @@ IK every 10 ms and a cubic spline (:func:`task_to_joint_reference`).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from functools import lru_cache
 from typing import Any
 
 import mujoco
@@ -82,9 +81,11 @@ from scipy.spatial import cKDTree
 
 from dmp_pipeline import Trajectory
 from dmp_pipeline.control import EpisodeLog
+from dmp_pipeline.dmp import minimum_jerk
+from dmp_pipeline.validation import check_choice, check_duration, check_number
 
 from ..robot import GRIPPER_DOWN, TOOL_OFFSET, BaxterPhysics
-from .base import TABLE_TOP_Z, Task, TaskCheck, add_table
+from .base import TABLE_TOP_Z, ReferenceCache, Task, TaskCheck, add_table
 from .track import joint_reference_from_path
 
 # ----------------------------------------------------------------------------- geometry (m)
@@ -287,12 +288,6 @@ def is_touching(tip: np.ndarray) -> bool:
 
 
 # ----------------------------------------------------------------------------- references
-def min_jerk(s: np.ndarray) -> np.ndarray:
-    """Minimum-jerk progress 10 s^3 - 15 s^4 + 6 s^5 of s in [0, 1] (clipped)."""
-    s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
-    return s ** 3 * (10.0 - 15.0 * s + 6.0 * s * s)
-
-
 def ideal_tool_path(duration: float = DRAW_DURATION, hold_start: float = HOLD_START,
                     hold_end: float = HOLD_END, dt: float = 0.001) -> tuple[np.ndarray, np.ndarray]:
     """The ideal drawing as a tool-point path: times (T,) s from 0 and positions (T, 3) m.
@@ -303,7 +298,7 @@ def ideal_tool_path(duration: float = DRAW_DURATION, hold_start: float = HOLD_ST
     """
     total = hold_start + duration + hold_end
     t = np.linspace(0.0, total, int(round(total / dt)) + 1)
-    y = TARGET_Y_START + (TARGET_Y_END - TARGET_Y_START) * min_jerk((t - hold_start) / duration)
+    y = TARGET_Y_START + (TARGET_Y_END - TARGET_Y_START) * minimum_jerk((t - hold_start) / duration)
     return t, np.column_stack([target_x(y), y, np.full_like(y, DRAW_TOOL_Z - PRESS_DEPTH)])
 
 
@@ -344,20 +339,17 @@ def task_to_joint_reference(model: mujoco.MjModel, trajectory_xyz: Trajectory | 
     return Trajectory(full.t[first:] - full.t[first], full.q[first:], full.qd[first:], full.qdd[first:])
 
 
-_MODELS: dict[bytes, mujoco.MjModel] = {}
+def _solve_ideal(model: mujoco.MjModel, duration: float) -> Trajectory:
+    return task_to_joint_reference(model, ideal_tool_path(duration))
 
 
-@lru_cache(maxsize=4)
-def _ideal_reference(model_key: bytes, duration: float) -> Trajectory:
-    return task_to_joint_reference(_MODELS[model_key], ideal_tool_path(duration))
+_ideal_references = ReferenceCache(_solve_ideal)
 
 
 def ideal_reference(model: mujoco.MjModel, duration: float = DRAW_DURATION) -> Trajectory:
-    """Joint reference of :func:`ideal_tool_path` for ``model`` (cached per kinematic model)."""
-    key = np.concatenate([model.body_pos.ravel(), model.body_quat.ravel(),
-                          model.jnt_range.ravel()]).tobytes()
-    _MODELS.setdefault(key, model)
-    return _ideal_reference(key, float(duration))
+    """Joint reference of :func:`ideal_tool_path` for ``model`` (cached per kinematic model:
+    shared, read-only arrays)."""
+    return _ideal_references(model, float(duration))
 
 
 # ----------------------------------------------------------------------------- scene
@@ -421,14 +413,10 @@ class DrawTask(Task):
 
     def __init__(self, duration: float = DRAW_DURATION, *, coverage_weight: float = 1.0,
                  stray_weight: float = 5.0, camera: str = "overview") -> None:
-        if not (np.isfinite(duration) and duration > 0):
-            raise ValueError(f"duration must be a positive number of s, got {duration!r}")
-        if camera not in ("overview", "paper"):
-            raise ValueError(f"camera must be 'overview' or 'paper', got {camera!r}")
-        self.duration = float(duration)
-        self.coverage_weight = float(coverage_weight)
-        self.stray_weight = float(stray_weight)
-        self.camera = camera
+        self.duration = check_duration("duration", duration)
+        self.coverage_weight = check_number("coverage_weight", coverage_weight, minimum=0.0)
+        self.stray_weight = check_number("stray_weight", stray_weight, minimum=0.0)
+        self.camera = check_choice("camera", camera, ("overview", "paper"))
         self._tip_id = -1
         self.initialize_episode(None, None, {})
 

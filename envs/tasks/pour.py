@@ -86,11 +86,14 @@ from gymnasium import spaces
 from numpy.typing import ArrayLike
 
 from dmp_pipeline import Trajectory
+from dmp_pipeline.dmp import minimum_jerk_blend
+from dmp_pipeline.errors import InvalidInputError
+from dmp_pipeline.validation import check_choice, check_duration, check_int
 
 from ..base import OptionError
 from ..robot import PAYLOAD_BODY, BaxterPhysics
 from ..robot.baxter import ARM_JOINTS, LEFT_ARM_MOUNT_RPY, LEFT_ARM_MOUNT_XYZ
-from .base import TABLE_CENTRE, TABLE_HALF, TABLE_TOP_Z, Task, TaskCheck, add_table
+from .base import TABLE_CENTRE, TABLE_HALF, TABLE_TOP_Z, Task, TaskCheck, add_table, read_only
 
 # ----------------------------------------------------------------------------- geometry (m, kg)
 #: Container inner half sizes: along the gripper axis (hand z), between the fingers (hand y).
@@ -178,16 +181,6 @@ def retarget_goal(goal: ArrayLike, cup_pos: ArrayLike,
 
 
 # ----------------------------------------------------------------------------- plans
-def min_jerk(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Minimum-jerk progress 10 s^3 - 15 s^4 + 6 s^5 of s (clipped to [0, 1]) and its first two
-    derivatives with respect to s."""
-    s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
-    p = s ** 3 * (10.0 - 15.0 * s + 6.0 * s * s)
-    dp = 30.0 * s * s * (1.0 - s) ** 2
-    ddp = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
-    return p, dp, ddp
-
-
 def pour_plan(t: ArrayLike, start: ArrayLike, goal: ArrayLike, duration: float, *,
               move_end: float = MOVE_END, tilt_start: float = TILT_START,
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -206,7 +199,7 @@ def pour_plan(t: ArrayLike, start: ArrayLike, goal: ArrayLike, duration: float, 
     end[list(TRANSLATION_JOINTS)] = move_end * duration
     begin[TILT_JOINT] = tilt_start * duration
     span = end - begin
-    p, dp, ddp = min_jerk((t[:, None] - begin) / span)
+    p, dp, ddp = minimum_jerk_blend((t[:, None] - begin) / span)
     delta = goal - start
     return start + delta * p, delta * dp / span, delta * ddp / span ** 2
 
@@ -223,7 +216,8 @@ def nominal_reference(start: ArrayLike = POUR_START, goal: ArrayLike = POUR_GOAL
 
 @lru_cache(maxsize=8)
 def _cached_nominal(duration: float) -> Trajectory:
-    return nominal_reference(duration=duration)
+    """:func:`nominal_reference` for ``duration`` s, shared by the envs: read-only arrays."""
+    return read_only(nominal_reference(duration=duration))
 
 
 # ----------------------------------------------------------------------------- scene
@@ -395,23 +389,14 @@ class PourTask(Task):
     def __init__(self, n_spheres: int = DEFAULT_N_SPHERES, *, duration: float = POUR_DURATION,
                  settle_time: float = 1.5, cup_pos: tuple[float, float, float] = DEMONSTRATED_CUP,
                  camera: str = "overview") -> None:
-        if isinstance(n_spheres, bool) or not isinstance(n_spheres, (int, np.integer)) \
-                or not 1 <= n_spheres <= MAX_SPHERES:
-            raise ValueError(f"n_spheres must be an integer in [1, {MAX_SPHERES}], got {n_spheres!r}")
-        if not (np.isfinite(duration) and duration > 0):
-            raise ValueError(f"duration must be a positive number of s, got {duration!r}")
-        if not (np.isfinite(settle_time) and settle_time >= 0):
-            raise ValueError(f"settle_time must be a number of s >= 0, got {settle_time!r}")
-        if camera not in ("overview", "pour"):
-            raise ValueError(f"camera must be 'overview' or 'pour', got {camera!r}")
-        self.camera = camera
-        self.n_spheres = int(n_spheres)
-        self.duration = float(duration)
-        self.settle_time = float(settle_time)
+        self.n_spheres = check_int("n_spheres", n_spheres, minimum=1, maximum=MAX_SPHERES)
+        self.duration = check_duration("duration", duration)
+        self.settle_time = check_duration("settle_time", settle_time, zero_ok=True)
+        self.camera = check_choice("camera", camera, ("overview", "pour"))
         try:
             self.default_cup = validate_cup_pos(cup_pos)
         except OptionError as exc:
-            raise ValueError(str(exc).replace("option 'cup_pos'", "cup_pos")) from None
+            raise InvalidInputError(str(exc).replace("option 'cup_pos'", "cup_pos")) from None
         self._lattice = container_lattice(self.n_spheres)
         self._cup_box = np.array([CUP_INNER_HALF, CUP_INNER_HALF, (CUP_INNER_HEIGHT + SPHERE_RADIUS) / 2])
         self._set_cup(self.default_cup)
@@ -465,6 +450,9 @@ class PourTask(Task):
         return _cached_nominal(self.duration)
 
     # -- episode -------------------------------------------------------------------------------
+    def check_options(self, options: Mapping[str, Any]) -> dict[str, Any]:
+        return {"cup_pos": validate_cup_pos(options["cup_pos"])} if "cup_pos" in options else {}
+
     def initialize_episode(self, physics: BaxterPhysics, rng: np.random.Generator,
                            options: dict[str, Any]) -> None:
         cup = validate_cup_pos(options["cup_pos"]) if "cup_pos" in options else self.default_cup

@@ -13,16 +13,15 @@ Reward: 0 (an evaluation task: metrics come from the tracking error, see
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import mujoco
 import numpy as np
 from scipy.interpolate import CubicSpline
 
 from dmp_pipeline import Trajectory
+from dmp_pipeline.validation import check_duration
 
 from ..robot import GRIPPER_DOWN, BaxterPhysics, solve_path
-from .base import Task
+from .base import ReferenceCache, Task
 
 CIRCLE_PERIOD = 4.0        # s
 CIRCLE_DURATION = 20.0     # s
@@ -51,22 +50,18 @@ def joint_reference_from_path(model: mujoco.MjModel, t: np.ndarray, positions: n
     return Trajectory(grid - grid[0], spline(grid), spline(grid, 1), spline(grid, 2))
 
 
-@lru_cache(maxsize=4)
-def _circle_reference(model_key: bytes, duration: float) -> Trajectory:
-    model = _MODELS[model_key]
+def _solve_circle(model: mujoco.MjModel, duration: float) -> Trajectory:
     t = np.arange(int(round(duration / IK_INTERVAL)) + 1) * IK_INTERVAL
     return joint_reference_from_path(model, t, circle_positions(t))
 
 
-_MODELS: dict[bytes, mujoco.MjModel] = {}
+_circle_references = ReferenceCache(_solve_circle)
 
 
 def circle_reference(model: mujoco.MjModel, duration: float = CIRCLE_DURATION) -> Trajectory:
-    """The circle's joint reference for ``model`` (cached per kinematic model)."""
-    key = np.concatenate([model.body_pos.ravel(), model.body_quat.ravel(),
-                          model.jnt_range.ravel()]).tobytes()
-    _MODELS.setdefault(key, model)
-    return _circle_reference(key, float(duration))
+    """The circle's joint reference for ``model`` over ``duration`` s (cached per kinematic
+    model: shared, read-only arrays)."""
+    return _circle_references(model, float(duration))
 
 
 class TrackTask(Task):
@@ -76,7 +71,7 @@ class TrackTask(Task):
     default_payload_mass = 0.94
 
     def __init__(self, duration: float = CIRCLE_DURATION) -> None:
-        self.duration = float(duration)
+        self.duration = check_duration("duration", duration)
 
     def default_reference(self, physics: BaxterPhysics) -> Trajectory:
         return circle_reference(physics.model, self.duration)
