@@ -401,10 +401,10 @@ def _shade_envelope(ax: Axes, run: RunContents, cases: Sequence[str]) -> Any:
 
 
 def _is_adaptive(series: Mapping[str, Any]) -> bool:
-    """Whether a tracking case learned: its NN compensation torque is finite and not all zero
-    (``computed-torque`` records NaN, ``no-nn`` holds its weights, hence the torque, at zero)."""
-    compensation = np.asarray(series.get("compensation", np.zeros(0)), dtype=float)
-    return _finite_rows(compensation) and bool(np.nanmax(np.abs(compensation)) > 0)
+    """Whether a tracking case's controller learned (the tracking file's ``adaptive`` flag) and
+    recorded its NN compensation."""
+    return bool(series.get("adaptive", False)) and _finite_rows(np.asarray(series.get("compensation", np.zeros(0)),
+                                                                            dtype=float))
 
 
 def fig_nn(canvas: _Canvas, run: RunContents, case: str) -> Figure:

@@ -81,6 +81,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from dmp_pipeline.errors import InvalidInputError
 from dmp_pipeline.validation import check_number, check_per_joint
 
 __all__ = [
@@ -110,7 +111,7 @@ __all__ = [
 ]
 
 
-class InvalidConfigError(ValueError):
+class InvalidConfigError(InvalidInputError):
     """A robot-model parameter is invalid; the message names the parameter and the value."""
 
 
