@@ -1,5 +1,11 @@
 """``python -m cli``: the same as the ``baxter-lfd`` console script."""
 
-from .main import main
+import sys
+
+try:
+    from .main import main
+except KeyboardInterrupt:                   # Ctrl-C while the command starts
+    sys.stderr.write("error: interrupted\n")
+    sys.exit(130)
 
 main()

@@ -11,24 +11,36 @@ Exit codes: 0 success; 1 a run failed (a scenario's checks, an unstable simulati
 internal error (any exception that is not an input error: printed as a bug, ``--debug`` or
 ``BAXTER_LFD_DEBUG=1`` shows the traceback); 2 bad input (:class:`dmp_pipeline.errors.
 InvalidInputError`, the root of every input error, or an ``OSError`` on the user's files);
-130 interrupted.
+130 interrupted (Ctrl-C, or SIGTERM).
+
+Interrupts (:func:`main`): this module imports only the standard library and click, so a
+command starts fast; everything else is imported inside the command, where a Ctrl-C becomes
+``error: interrupted`` and exit code 130 like anywhere else (a C extension whose
+initialisation is interrupted raises an ``ImportError`` caused by the ``KeyboardInterrupt``:
+that is an interrupt too). A Ctrl-C while numba/llvmlite run Python callbacks from C (loading
+the cached controller kernels) would be swallowed there and printed as an "ignored"
+traceback, and one while a C extension initialises would be printed or turned into an
+``ImportError``, so it is deferred until that code has returned, then raised. Python warnings
+are printed as one line ``warning: ...``.
 """
 
 from __future__ import annotations
 
-import json
-import math
 import sys
-import tomllib
-from collections.abc import Callable, Sequence
-from pathlib import Path
-from typing import Any
 
-import click
+try:                                                # Ctrl-C while the command starts
+    import contextlib
+    import json
+    import math
+    import tomllib
+    from collections.abc import Callable, Iterator, Sequence
+    from pathlib import Path
+    from typing import Any
 
-from dmp_pipeline.errors import InvalidInputError
-
-from . import artifacts
+    import click
+except KeyboardInterrupt:                           # pragma: no cover - a 20 ms window
+    sys.stderr.write("error: interrupted\n")
+    raise SystemExit(130) from None
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
 
@@ -57,8 +69,10 @@ class LfdGroup(click.Group):
     def main(self, args: Sequence[str] | None = None, prog_name: str | None = None,
              complete_var: str | None = None, standalone_mode: bool = True, **extra: Any) -> Any:
         try:
-            # with standalone_mode=False click returns ctx.exit()'s code (commands return None)
-            returned = super().main(args, prog_name or "baxter-lfd", complete_var, standalone_mode=False, **extra)
+            with _one_line_warnings():
+                # with standalone_mode=False click returns ctx.exit()'s code (commands return None)
+                returned = super().main(args, prog_name or "baxter-lfd", complete_var, standalone_mode=False,
+                                        **extra)
         except click.exceptions.Exit as exc:
             code = exc.exit_code
         except (click.exceptions.Abort, KeyboardInterrupt):     # click turns Ctrl-C into Abort
@@ -74,22 +88,84 @@ class LfdGroup(click.Group):
         except click.ClickException as exc:
             click.echo(f"error: {_one_line(exc.format_message())}", err=True)
             code = exc.exit_code
-        except (InvalidInputError, OSError) as exc:       # the user's input or the user's files
-            click.echo(f"error: {_one_line(str(exc))}", err=True)
-            code = 2
-        except Exception as exc:                          # anything else is our bug
-            if _debugging(args):
-                import traceback
-
-                traceback.print_exc(file=sys.stderr)
-            click.echo("error: " + BUG_MESSAGE.format(kind=type(exc).__name__,
-                                                      message=_one_line(str(exc)) or "(no message)"), err=True)
-            code = 1
+        except Exception as exc:
+            if _interrupted(exc):                         # an import that Ctrl-C cut short
+                click.echo("error: interrupted", err=True)
+                code = 130
+            elif _input_error(exc):                       # the user's input or the user's files
+                click.echo(f"error: {_one_line(str(exc))}", err=True)
+                code = 2
+            else:                                         # anything else is our bug
+                code = self._bug(exc, args)
         else:
             code = returned if isinstance(returned, int) else 0
         if standalone_mode:
             sys.exit(code)
         return code
+
+    def make_context(self, *args: Any, **kwargs: Any) -> click.Context:
+        try:
+            return super().make_context(*args, **kwargs)
+        except KeyboardInterrupt as exc:            # click would print a blank line first
+            raise _Interrupted from exc
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt as exc:            # click would print a blank line first
+            raise _Interrupted from exc
+
+    @staticmethod
+    def _bug(exc: Exception, args: Sequence[str] | None) -> int:
+        if _debugging(args):
+                import traceback
+
+                traceback.print_exc(file=sys.stderr)
+        click.echo("error: " + BUG_MESSAGE.format(kind=type(exc).__name__,
+                                                  message=_one_line(str(exc)) or "(no message)"), err=True)
+        return 1
+
+
+class _Interrupted(Exception):
+    """A ``KeyboardInterrupt`` in a command, carried past click (which would print a blank line
+    on stderr for one) to :meth:`LfdGroup.main`."""
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` is, or was caused by, a ``KeyboardInterrupt`` (a C extension turns one
+    during its initialisation into ``ImportError: initialization failed``)."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, (KeyboardInterrupt, _Interrupted)):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
+def _input_error(exc: BaseException) -> bool:
+    """Bad input: an ``InvalidInputError`` (if the module defining it was imported, which it
+    must have been for one to be raised) or an ``OSError`` on the user's files."""
+    errors = sys.modules.get("dmp_pipeline.errors")
+    return isinstance(exc, OSError) or (errors is not None and isinstance(exc, errors.InvalidInputError))
+
+
+@contextlib.contextmanager
+def _one_line_warnings() -> Iterator[None]:
+    """Print Python warnings as one line ``warning: <message>`` on stderr while a command runs."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        yield
+
+
+def _show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                  file: Any = None, line: str | None = None) -> None:
+    try:
+        click.echo(f"warning: {_one_line(str(message))}", err=True)
+    except (OSError, ValueError):                      # stderr closed
+        pass
 
 
 def _debugging(args: Sequence[str] | None) -> bool:
@@ -133,10 +209,30 @@ def _recording(path: Path | None, spawn: bool, name: str, quiet: bool = False):
 
 
 def _check_output(path: Path) -> None:
-    """Refuse an output path that cannot be created (a directory, a missing parent, ...)."""
+    """Refuse an output that cannot be written or must not be replaced (a directory, a device,
+    a FIFO, a symlink to one, a missing or unwritable directory: :func:`dmp_pipeline.atomic.
+    output_path`)."""
     from dmp_pipeline.atomic import output_path
 
     output_path(path)
+
+
+def _check_output_dir(path: Path, what: str) -> None:
+    """Refuse a directory that outputs are written into unless it is, or can be created as, a
+    writable directory: an existing one must be a directory we may write to; a missing one
+    needs its nearest existing parent to be one. Nothing is created."""
+    import os
+
+    existing = path
+    while not os.path.lexists(existing) and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        shown = path if existing == path else f"{path} ({existing} is not a directory)"
+        raise BadInput(f"{what} {shown}: not a directory")
+    effective = {"effective_ids": True} if os.access in os.supports_effective_ids else {}
+    if not os.access(existing, os.W_OK | os.X_OK, **effective):
+        where = "" if existing == path else f" ({existing})"
+        raise BadInput(f"{what} {path}: not writable{where}")
 
 
 def _check_paths(inputs: Sequence[Path | None], outputs: Sequence[Path | None]) -> None:
@@ -165,9 +261,34 @@ def _given(name: str) -> bool:
 
 def _emit(as_json: bool, result: dict[str, Any], text: str) -> None:
     if as_json:
+        from . import artifacts
+
         click.echo(json.dumps(artifacts.to_jsonable(result), allow_nan=False))
     else:
         click.echo(text)
+
+
+def _payload(value: float | None) -> float | None:
+    """``--payload``, bounded like the environments' ``payload_mass`` option (one bound:
+    :data:`envs.base.MAX_PAYLOAD_MASS`)."""
+    if value is None:
+        return None
+    from envs.base import check_payload_mass
+
+    return check_payload_mass(value, "--payload", error=BadInput)
+
+
+def _duration(value: float | None) -> float | None:
+    """``--duration`` within the stages' range (:data:`cli.stages.MIN_DURATION` to
+    :data:`cli.stages.MAX_DURATION`, the models' cap), read when the option is given so that
+    this module imports nothing heavy."""
+    if value is None:
+        return None
+    from dmp_pipeline.validation import check_number
+
+    from .stages import MAX_DURATION, MIN_DURATION
+
+    return check_number("--duration", value, minimum=MIN_DURATION, maximum=MAX_DURATION, unit="s", error=BadInput)
 
 
 def parse_numbers(name: str, text: str | None, size: int | None = None) -> list[float] | None:
@@ -378,8 +499,9 @@ def fit(demos_path: Path, output: Path, method: str, max_components: int, n_comp
               "the demonstrated goal's orientation (IK).")
 @click.option("--goal-cup", metavar="X,Y,Z", help="Pouring: turn the final pose about the s0 axis to face "
               "a cup at x, y, z (m).")
-@click.option("--duration", type=click.FloatRange(0.1, 600), metavar="SECONDS",
-              help="New duration (s); default the demonstrations' mean.")
+@click.option("--duration", type=float, callback=lambda ctx, param, value: _duration(value), metavar="SECONDS",
+              help="New duration (s, 0.1 to 3600: cli.stages.MIN_DURATION, MAX_DURATION); default the "
+                   "demonstrations' mean.")
 @common_options
 def retarget(model_path: Path, output: Path, start: str | None, goal: str | None, goal_xyz: str | None,
              goal_cup: str | None, duration: float | None, quiet: bool, as_json: bool, rerun_path: Path | None,
@@ -431,12 +553,13 @@ def retarget(model_path: Path, output: Path, start: str | None, goal: str | None
 @click.option("--controller", default="rbfnn", show_default=True,
               type=click.Choice(["rbfnn", "no-nn", "computed-torque"]),
               help="Adaptive RBF network controller, the same without learning, or computed torque.")
-@click.option("--payload", type=click.FloatRange(0, 10), metavar="KG", help="Unknown payload mass (kg).")
+@click.option("--payload", type=float, callback=lambda ctx, param, value: _payload(value), metavar="KG",
+              help="Unknown payload mass (kg, 0 to 10: envs.base.MAX_PAYLOAD_MASS).")
 @click.option("--env-option", "env_options", multiple=True, metavar="KEY=VALUE",
               help="reset() option, repeatable, e.g. cup_pos=0.779,0.019,-0.22.")
-@click.option("--duration", type=click.FloatRange(0.1, 600), metavar="SECONDS",
-              help="Episode length (s); default and at most: until the environment ends the episode "
-                   "(TRAJ plus the task's settle time; 20 s without TRAJ).")
+@click.option("--duration", type=float, callback=lambda ctx, param, value: _duration(value), metavar="SECONDS",
+              help="Episode length (s, 0.1 to 3600); default and at most: until the environment ends the "
+                   "episode (TRAJ plus the task's settle time; 20 s without TRAJ).")
 @click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Environment reset seed.")
 @click.option("-o", "--output", default="metrics.json", show_default=True,
               type=click.Path(dir_okay=False, path_type=Path), help="Metrics file to write (JSON).")
@@ -461,7 +584,7 @@ def track(traj_path: Path | None, env_id: str, controller: str, payload: float |
     """
     import envs as baxter_envs
 
-    from . import stages
+    from . import artifacts, stages
 
     env_id = env_id.removeprefix("envs:")
     if env_id not in baxter_envs.ENVIRONMENTS:
@@ -530,12 +653,14 @@ def run(scenario: str | None, runs_dir: Path, overrides: tuple[str, ...], quiet:
         baxter-lfd run
         baxter-lfd run draw_sine --set capture.n_demos=3
     """
+    from . import artifacts
     from .progress import Reporter
     from .run import format_summary, run_scenario
     from .scenario import find_scenario, load_scenario
 
     path = find_scenario(scenario)
     config = load_scenario(path, overrides)
+    _check_output_dir(runs_dir, "--runs-dir")
     _check_paths([path], [rerun_path])
     reporter = Reporter(quiet=quiet)
     reporter.stage(f"run: scenario {config['name']} ({path})")
@@ -590,6 +715,8 @@ def report(run_dir: Path, out_dir: Path | None, quiet: bool, as_json: bool, reru
     reporter.stage(f"report: {run_dir}")
     if rerun_path is not None and run_dir.is_dir() and rerun_path.resolve().is_relative_to(run_dir.resolve()):
         raise BadInput(f"{rerun_path}: inside the run directory; choose a file outside it")
+    if run_dir.is_dir():
+        _check_output_dir(out_dir if out_dir is not None else run_dir / "report", "report folder")
     with _recording(rerun_path, spawn, f"report-{run_dir.name}", quiet) as recording:
         with reporter.progress("  figures") as update:
             paths = make_report(run_dir, out_dir, progress=update)
@@ -598,18 +725,127 @@ def report(run_dir: Path, out_dir: Path | None, quiet: bool, as_json: bool, reru
     _emit(as_json, {"figures": [str(p) for p in paths]}, "\n".join(f"wrote {p}" for p in paths))
 
 
-def _terminate(signum: int, frame: object) -> None:
-    """SIGTERM (a kill, a job scheduler's time limit) unwinds like Ctrl-C, so every output
-    file is completed or removed and a run's manifest says it failed."""
-    raise KeyboardInterrupt
+#: Frames of these packages run as Python callbacks from C (llvmlite's object cache, used when
+#: numba loads the cached controller kernels): an exception raised in one is printed as
+#: "ignored" and lost, so an interrupt waits until they have returned.
+_DEFER_IN = ("llvmlite",)
+#: Seconds between retries of a deferred interrupt.
+_RETRY = 0.02
+
+
+class _Interrupts:
+    """SIGINT (Ctrl-C) and SIGTERM raise ``KeyboardInterrupt`` where it can unwind the command
+    (every output file is completed or removed, a run's manifest says it failed), deferred
+    while C code runs Python code that would mishandle it (:func:`_in_callback`: retried every
+    :data:`_RETRY` s); a ``KeyboardInterrupt`` that was lost anyway inside such a callback
+    (``sys.unraisablehook``) is raised again. A signal the shell ignores (``SIGINT`` of a
+    background job) stays ignored."""
+
+    def __init__(self) -> None:
+        self._previous: dict[int, Any] = {}
+        self._hook: Callable[..., Any] | None = None
+        self._timer: Any = None
+        self._active = False
+
+    def __enter__(self) -> _Interrupts:
+        import signal
+        import threading
+
+        if threading.current_thread() is not threading.main_thread():
+            return self
+        for signum, default in ((signal.SIGINT, signal.default_int_handler), (signal.SIGTERM, signal.SIG_DFL)):
+            if signal.getsignal(signum) is default:
+                self._previous[signum] = signal.signal(signum, self._handle)
+        self._hook = sys.unraisablehook
+        sys.unraisablehook = self._unraisable
+        self._active = True
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import signal
+
+        self._active = False
+        if self._timer is not None:
+            self._timer.cancel()
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+        if self._hook is not None:
+            sys.unraisablehook = self._hook
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if not self._active:
+            return
+        if _in_callback(frame):
+            self._later(signum)
+            return
+        raise KeyboardInterrupt
+
+    def _later(self, signum: int) -> None:
+        import signal
+        import threading
+
+        if self._timer is not None and self._timer.is_alive():
+            return
+        # to the main thread itself, so that a sleep or a blocking read there is interrupted too
+        main_thread = threading.main_thread().ident
+        if hasattr(signal, "pthread_kill") and main_thread is not None:
+            deliver: Callable[[], None] = lambda: signal.pthread_kill(main_thread, signum)  # noqa: E731
+        else:                                           # pragma: no cover - Windows
+            deliver = lambda: signal.raise_signal(signum)  # noqa: E731
+        self._timer = threading.Timer(_RETRY, deliver)
+        self._timer.daemon = True
+        self._timer.start()
+
+    def _unraisable(self, unraisable: Any) -> None:
+        import signal
+
+        if self._active and isinstance(unraisable.exc_value, KeyboardInterrupt):
+            self._later(signal.SIGINT)                  # lost in a callback: raise it again
+            return
+        assert self._hook is not None
+        self._hook(unraisable)
+
+
+def _in_callback(frame: Any) -> bool:
+    """Whether the interrupted code runs where C code would mishandle a ``KeyboardInterrupt``:
+    a Python callback of one of :data:`_DEFER_IN`'s packages, or an import that a C extension's
+    initialisation makes (pybind11 turns the interrupt into ``ImportError: initialization
+    failed``; numba prints its traceback and raises ``ImportError: ... failed to import``)."""
+    import importlib.machinery
+    import os
+
+    parts = tuple(f"{os.sep}{name}{os.sep}" for name in _DEFER_IN)
+    while frame is not None:
+        code = frame.f_code
+        if any(part in code.co_filename for part in parts):
+            return True
+        if code.co_name in ("create_module", "exec_module") and code.co_filename.startswith("<frozen importlib") \
+                and isinstance(frame.f_locals.get("self"), importlib.machinery.ExtensionFileLoader):
+            return True
+        frame = frame.f_back
+    return False
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    """Console-script entry point (``baxter-lfd``)."""
-    import signal
+    """Console-script entry point (``baxter-lfd``; ``argv`` None: the process's arguments).
 
-    signal.signal(signal.SIGTERM, _terminate)
-    cli.main(args=list(argv) if argv is not None else None, prog_name="baxter-lfd")
+    Interrupts: see :class:`_Interrupts`. Run as the process's entry point (``argv`` None),
+    SIGINT and SIGTERM are ignored once the command has finished: its results are complete,
+    and a signal during the interpreter's shutdown would otherwise kill it silently.
+    """
+    try:
+        with _Interrupts():
+            cli.main(args=list(argv) if argv is not None else None, prog_name="baxter-lfd")
+    except KeyboardInterrupt:                       # outside a command: click's set-up, the exit
+        sys.stderr.write("error: interrupted\n")
+        sys.exit(130)
+    finally:
+        if argv is None:
+            import signal
+
+            with contextlib.suppress(ValueError):       # not the main thread: leave the signals
+                for signum in (signal.SIGINT, signal.SIGTERM):
+                    signal.signal(signum, signal.SIG_IGN)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -54,7 +54,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from dmp_pipeline import DemoSet, Trajectory
-from dmp_pipeline.atomic import atomic_output
+from dmp_pipeline.atomic import atomic_output, output_path
 from dmp_pipeline.errors import InvalidInputError
 from dmp_pipeline.validation import check_int
 
@@ -678,6 +678,8 @@ def make_report(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = 
         target.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InvalidInputError(f"cannot create the report folder {target}: {exc.strerror or exc}") from None
+    for name, _ in plan:                       # every figure can be written, before drawing any
+        output_path(target / name)
     written = []
     for name, build in plan:
         fig = build()

@@ -43,7 +43,7 @@ Schema (every table and key; defaults in brackets)::
     trajectory = "reproduction"    # "reproduction" | "retarget-<name>" | "env-default" (the env's own reference)
     env = "BaxterPour-v0"          # a registered environment [the task's]
     controller = "rbfnn"           # "rbfnn" | "no-nn" | "computed-torque" ["rbfnn"]
-    payload = 0.94                 # kg >= 0 [the environment's default]
+    payload = 0.94                 # kg, 0..10: envs.base.MAX_PAYLOAD_MASS [the environment's default]
     duration = 20.0                # s, 0.1..3600 [the trajectory's duration + the task's settle time;
                                    # env-default: 20]
     env_options = { cup_pos = [0.779, 0.019, -0.22] }   # reset options [none]
@@ -275,7 +275,9 @@ def _case(check: _Checker, index: int, raw: object, task: str, trajectories: Seq
                                  f"tracking alone), got {out['env']!r}")
     out["controller"] = check.string(f"{key}.controller", table.get("controller", "rbfnn"), CONTROLLERS)
     if "payload" in table:
-        out["payload"] = check.number(f"{key}.payload", table["payload"], 0.0, 10.0)
+        from envs import base as env_base  # its one payload bound, MAX_PAYLOAD_MASS
+
+        out["payload"] = check.number(f"{key}.payload", table["payload"], 0.0, env_base.MAX_PAYLOAD_MASS)
     if "duration" in table:
         out["duration"] = check.number(f"{key}.duration", table["duration"], MIN_DURATION, MAX_DURATION)
     options = check.table(f"{key}.env_options", table.get("env_options", {}), _any_keys(table.get("env_options")))

@@ -14,6 +14,17 @@ process's umask (or a directory's default ACL) exactly as for any file opened wi
 a writer replaced the file. This learns the umask without races: reading it with
 ``os.umask(0); os.umask(old)`` would set the process-wide umask to 0 for a moment, during which
 another thread could create a world-writable file, and ``/proc/self/status`` exists only on Linux.
+
+Destinations (:func:`output_path`, checked when a writer starts and again just before the
+rename; the command line checks every output this way before any work): a destination that
+does not exist is created; an existing regular file is replaced. Anything else that exists is
+refused with a one-line :class:`InvalidInputError` and left as it is: a directory, a device
+node (``/dev/null``), a FIFO, a socket. A symbolic link is followed when it leads to an
+existing regular file: that file is replaced (the temporary file goes next to it) and the link
+is kept; every other link (dangling, to a directory, a device, a FIFO, or a ``/proc`` link such
+as ``/proc/self/fd/1`` that names no file) is refused, never replaced by a regular file. The
+destination's directory must exist and be writable (``os.access``; a read-only file system
+counts as not writable).
 """
 
 from __future__ import annotations
@@ -37,19 +48,101 @@ def _write_error(path: Path, exc: OSError) -> InvalidInputError:
     return InvalidInputError(f"cannot write {path}: {reason}")
 
 
-def output_path(path: str | os.PathLike) -> Path:
-    """``path`` as a :class:`Path` if a file can be created there, else one-line :class:`InvalidInputError`:
-    an empty name, an existing directory, a missing parent directory or a parent that is a file."""
-    if os.fspath(path) in ("", b""):
-        raise InvalidInputError("empty output file name")
-    path = Path(os.fsdecode(path))
-    if path.is_dir():
-        raise InvalidInputError(f"cannot write {path}: it is a directory")
-    directory = path.parent
+def _kind(mode: int) -> str:
+    """What a non-regular file is, for a message."""
+    for test, name in ((stat.S_ISDIR, "a directory"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
+                       (stat.S_ISSOCK, "a socket"), (stat.S_ISLNK, "a symbolic link")):
+        if test(mode):
+            return name
+    return "a special file"                                     # pragma: no cover - door, port, ...
+
+
+#: Directories whose links name open file descriptors (``/proc/self/fd/1``, ``/dev/stdout``),
+#: not files: writing "through" one would rename over whatever that descriptor is open on.
+_DESCRIPTOR_DIRS = ("/proc", "/dev/fd")
+
+
+def _link_target(path: Path) -> Path:
+    """The regular file the symbolic link ``path`` leads to, else :class:`InvalidInputError`."""
+    hop = path
+    for _ in range(40):                                         # the kernel's own limit on a chain
+        if not os.path.islink(hop):
+            break
+        where = os.path.realpath(hop.parent)
+        if any(where == d or where.startswith(d + os.sep) for d in _DESCRIPTOR_DIRS):
+            what = "it" if hop == path else str(hop)
+            raise InvalidInputError(f"cannot write {path}: {what} is a link to an open file descriptor, "
+                                    "not to a file name")
+        hop = Path(where) / os.readlink(hop)
+    try:
+        info = os.stat(path)                                    # follows the link
+    except FileNotFoundError:
+        raise InvalidInputError(f"cannot write {path}: it is a symbolic link to {os.readlink(path)}, "
+                                "which does not exist") from None
+    except OSError as exc:                                      # a loop, a link in an unreadable directory
+        raise _write_error(path, exc) from None
+    if not stat.S_ISREG(info.st_mode):
+        if stat.S_ISDIR(info.st_mode):
+            raise InvalidInputError(f"cannot write {path}: it is a symbolic link to a directory")
+        raise InvalidInputError(f"cannot write {path}: it is a symbolic link to {_kind(info.st_mode)}, "
+                                "not a regular file")
+    real = Path(os.path.realpath(path))
+    try:
+        same = os.path.samestat(info, os.lstat(real))
+    except OSError:
+        same = False
+    if not same:                                                # /proc/<pid>/fd/<n> of a deleted file
+        raise InvalidInputError(f"cannot write {path}: it is a symbolic link that names no file "
+                                f"({os.readlink(path)})")
+    return real
+
+
+def _destination(path: Path) -> Path:
+    """The file a write of ``path`` replaces (``path``, or the regular file a symbolic link leads
+    to), after the checks of :func:`output_path`."""
+    try:
+        info: os.stat_result | None = os.lstat(path)
+    except (FileNotFoundError, NotADirectoryError):             # new, or the parent is missing or a file
+        info = None
+    except OSError as exc:                                      # an unsearchable parent, a too long name
+        raise _write_error(path, exc) from None
+    target = path
+    if info is not None:
+        if stat.S_ISLNK(info.st_mode):
+            target = _link_target(path)
+        elif stat.S_ISDIR(info.st_mode):
+            raise InvalidInputError(f"cannot write {path}: it is a directory")
+        elif not stat.S_ISREG(info.st_mode):
+            raise InvalidInputError(f"cannot write {path}: it is {_kind(info.st_mode)}, not a regular file; "
+                                    "it is left as it is")
+    directory = target.parent
     if not directory.is_dir():
         if directory.exists():
             raise InvalidInputError(f"cannot write {path}: {directory} is not a directory")
         raise InvalidInputError(f"cannot write {path}: directory {directory} does not exist")
+    effective = {"effective_ids": True} if os.access in os.supports_effective_ids else {}
+    if not os.access(directory, os.W_OK | os.X_OK, **effective):
+        reason = "permission denied"
+        with contextlib.suppress(OSError, AttributeError):
+            if os.statvfs(directory).f_flag & os.ST_RDONLY:
+                reason = "read-only file system"
+        raise InvalidInputError(f"cannot write {path}: directory {directory} is not writable ({reason})")
+    return target
+
+
+def output_path(path: str | os.PathLike) -> Path:
+    """``path`` as a :class:`Path` if a file can be written there, else one-line :class:`InvalidInputError`.
+
+    Refused (see the module docstring): an empty name; an existing directory, device node,
+    FIFO or socket; a symbolic link that does not lead to an existing regular file; a missing
+    parent directory, a parent that is a file, a parent that is not writable. Nothing is
+    created or changed. The command line calls this for every output before any work.
+    """
+    if os.fspath(path) in ("", b""):
+        raise InvalidInputError("empty output file name")
+    path = Path(os.fsdecode(path))
+    _destination(path)
     return path
 
 
@@ -57,8 +150,9 @@ class AtomicFile:
     """An output file written under a temporary name next to ``path`` and renamed onto it.
 
     ``AtomicFile(path)`` checks the destination (see :func:`output_path`) and creates the
-    temporary file :attr:`tmp` with the usual file mode (module docstring). With
-    ``open_file=True`` :attr:`file` is that file opened for binary writing; with
+    temporary file :attr:`tmp` next to the file it will replace (:attr:`target`: ``path``, or
+    the regular file a symbolic link ``path`` leads to) with the usual file mode (module
+    docstring). With ``open_file=True`` :attr:`file` is that file opened for binary writing; with
     ``open_file=False`` it is ``None`` and another writer fills :attr:`tmp` by name (the
     rerun recording streams into it). :meth:`commit` fsyncs, sets the mode and renames;
     :meth:`discard` removes the temporary file. Both are idempotent and only the first of
@@ -68,11 +162,13 @@ class AtomicFile:
 
     def __init__(self, path: str | os.PathLike, *, open_file: bool = True) -> None:
         self.path = output_path(path)
+        #: The file the rename replaces (``path`` or the regular file its symbolic link leads to).
+        self.target = _destination(self.path)
         self.file: IO[bytes] | None = None
         self._done = False
         flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
         for _ in range(100):
-            tmp = self.path.parent / f".{self.path.name}.{secrets.token_hex(4)}.tmp"
+            tmp = self.target.parent / f".{self.target.name}.{secrets.token_hex(4)}.tmp"
             try:
                 fd = os.open(tmp, flags, 0o666)
             except FileExistsError:
@@ -100,7 +196,8 @@ class AtomicFile:
             raise
 
     def commit(self) -> None:
-        """Flush and fsync the temporary file, set its mode and rename it onto :attr:`path`."""
+        """Flush and fsync the temporary file, set its mode, check the destination again (it
+        may have become a FIFO or a device since) and rename it onto :attr:`target`."""
         if self._done:
             return
         try:
@@ -115,7 +212,9 @@ class AtomicFile:
                 finally:
                     os.close(fd)
             os.chmod(self.tmp, self.mode)
-            os.replace(self.tmp, self.path)
+            if _destination(self.path) != self.target:      # the link was changed meanwhile
+                raise InvalidInputError(f"cannot write {self.path}: it was changed while being written")
+            os.replace(self.tmp, self.target)
         except BaseException as exc:
             self.discard()
             if isinstance(exc, OSError):

@@ -300,7 +300,11 @@ class DMPModel:
             for name in ("start_", "goal_", "unit_scaling_"):
                 if getattr(model, name).shape != (model.n_dof_,):
                     raise InvalidInputError(f"field {name[:-1]!r} has the wrong shape")
-            model._restore_learned(arrays)
+            for name in ("start_", "goal_"):
+                if not np.all(np.isfinite(getattr(model, name))):
+                    raise ValueError(f"field {name[:-1]!r} contains NaN or inf")
+            with np.errstate(all="ignore"):      # garbage numbers are refused below, not warned about
+                model._restore_learned(arrays)
         except (TypeError, ValueError, KeyError, json.JSONDecodeError) as exc:
             raise InvalidInputError(f"{path}: corrupted model file ({exc})") from None
         return model
@@ -475,6 +479,8 @@ class GMMDMP(DMPModel):
             if not (np.all(np.isfinite(c)) and np.all(det > 0) and np.all(w > 0)
                     and abs(w.sum() - 1.0) < 1e-6):
                 raise ValueError("mixture parameters are not a valid GMM")
+        if not all(np.all(np.isfinite(m)) for m in self.means_):
+            raise ValueError("mixture means contain NaN or inf")
         self.bic_ = np.asarray(arrays["bic"], float)
         self.log_likelihood_ = np.asarray(arrays["log_likelihood"], float)
         self.converged_ = np.asarray(arrays["converged"], bool)
@@ -566,3 +572,5 @@ class LWRDMP(DMPModel):
         self.spread_ = np.asarray(arrays["spread"], float)
         if self.centres_.shape != (self.n_basis,) or self.weights_.shape != (self.n_basis, self.n_dof_):
             raise ValueError("basis arrays have inconsistent shapes")
+        if not all(np.all(np.isfinite(a)) for a in (self.centres_, self.widths_, self.weights_, self.spread_)):
+            raise ValueError("basis arrays contain NaN or inf")

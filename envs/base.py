@@ -21,23 +21,39 @@ key          shape   unit  meaning
 ============ ======= ===== =====================================================
 
 Action: ``Box(-effort, effort, (7,))`` joint torques in N·m (effort limits 50,
-50, 50, 50, 15, 15, 15; s1's is a parameter). Out-of-range actions are clipped
-(by MuJoCo's actuator ``ctrlrange``, so ``data.actuator_force`` never exceeds them);
-NaN or inf raise ``ValueError``. The built-in gravity compensation of the robot's
+50, 50, 50, 15, 15, 15; s1's is a parameter). Out-of-range finite actions (however large,
+1e200 included) are clipped to the effort limits before MuJoCo sees them, so
+``data.actuator_force`` never exceeds them; NaN or inf, another shape than (7,) and anything
+that is not numbers raise :class:`ActionError` (an ``InvalidInputError``, so a ``ValueError``).
+The built-in gravity compensation of the robot's
 own links is added by the simulator (as on the real robot) and never covers the
 payload or held objects. :class:`envs.wrappers.NormalizedTorque` rescales the
 action to [-1, 1] for RL agents.
 
-Reset options (``reset(options={...})``), validated: ``reference`` (a
-``Trajectory``, a dict or tuple of t, q, qd, qdd), ``payload_mass`` (kg, >= 0),
-``initial_qpos`` ((7,) rad within the joint limits) and the task's own keys
-(``cup_pos`` for pouring). Unknown keys are an error. The same seed gives the
-same episode.
+Reset options (``reset(options={...})``, a dict): ``reference`` (a ``Trajectory``, a dict or
+tuple of t, q, qd, qdd), ``payload_mass`` (kg, 0 to :data:`MAX_PAYLOAD_MASS`),
+``initial_qpos`` ((7,) rad within the joint limits) and the task's own keys (``cup_pos`` for
+pouring). Every option (the task's too) and the seed are validated before anything changes:
+a rejected ``reset`` raises :class:`OptionError` naming the key and leaves the environment
+exactly as it was (state, time, payload, reference, random generator). Unknown keys are an
+error. The same seed gives the same episode.
+
+An unstable simulation (MuJoCo's warning of NaN, inf or huge positions, velocities or
+accelerations, after which it resets the state by itself) ends the episode: ``terminated`` is
+True and ``info["unstable"]`` says when, with MuJoCo's message. MuJoCo's own print of that
+warning (and its ``MUJOCO_LOG.TXT`` in the current directory) is silenced while an
+environment steps; MuJoCo's other warnings go to stderr as one line ``MuJoCo warning: ...``.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import re
+import sys
+import threading
+import warnings
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -46,31 +62,78 @@ import numpy as np
 from gymnasium import spaces
 
 from dmp_pipeline.errors import InvalidInputError
+from dmp_pipeline.validation import check_number, check_vector
 
 from .reference import JointReference, ReferenceInputError
 from .robot import BaxterConfig, BaxterPhysics, build_spec, compile_model
 from .tasks.base import Task
 
 COMMON_OPTIONS = ("reference", "payload_mass", "initial_qpos")
+#: Commands beyond this (N·m) are clipped before MuJoCo sees them: it zeroes a control above its
+#: mjMAXVAL (1e10) instead of clamping it to the actuator's range.
+_HUGE_TORQUE = 1e9
 #: MuJoCo's warnings of a blown-up simulation (it then resets the state by itself).
 _INSTABILITY = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                                       mujoco.mjtWarning.mjWARN_BADQACC))
 
 
+#: Heaviest payload (kg) an episode may carry: ``reset(options={"payload_mass": ...})``, the
+#: command line's ``--payload`` and a scenario's ``payload`` all use this bound. Baxter's rated
+#: payload is 2.2 kg; 10 kg still simulates stably, while 1e9 kg blows the simulation up.
+MAX_PAYLOAD_MASS = 10.0
+
+
 class OptionError(InvalidInputError):
-    """A bad ``reset(options=...)`` entry; the message names the key."""
+    """A bad ``reset(options=...)`` entry (or seed); the message names the key."""
 
 
-def _vector(name: str, value: object, size: int) -> np.ndarray:
+class ActionError(InvalidInputError):
+    """A bad ``step(action)``: not 7 numbers, or NaN or inf."""
+
+
+class RenderError(InvalidInputError):
+    """``render()`` cannot create an OpenGL context (e.g. no display and no ``MUJOCO_GL``)."""
+
+
+def check_payload_mass(value: object, name: str = "option 'payload_mass'", error: type = OptionError) -> float:
+    """A payload mass in kg, ``0 <= value <=`` :data:`MAX_PAYLOAD_MASS`, or ``error`` naming ``name``."""
+    return check_number(name, value, minimum=0.0, maximum=MAX_PAYLOAD_MASS, unit="kg", error=error)
+
+
+# ----------------------------------------------------------------------------- MuJoCo's warnings
+class _WarningState(threading.local):
+    """Per thread: whether a :class:`BaxterEnv` is stepping, and MuJoCo's messages meanwhile."""
+
+    def __init__(self) -> None:
+        self.stepping = False
+        self.messages: list[str] = []
+
+
+_MUJOCO_WARNINGS = _WarningState()
+_INSTABILITY_TEXT = "Nan, Inf or huge value"
+
+
+def _on_mujoco_warning(message: str) -> None:
+    """MuJoCo's ``mju_user_warning``: instead of its print on stdout and ``MUJOCO_LOG.TXT``, an
+    instability while an env steps is kept for ``info["unstable"]`` (the env reports it); any
+    other warning is one line on stderr. Never raises (it is called from inside MuJoCo)."""
     try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise OptionError(f"option {name!r} must be {size} numbers, got {value!r}") from None
-    if array.shape != (size,):
-        raise OptionError(f"option {name!r} must have shape ({size},), got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise OptionError(f"option {name!r} contains NaN or inf")
-    return array
+        text = " ".join(str(message).split())
+        state = _MUJOCO_WARNINGS
+        if state.stepping and _INSTABILITY_TEXT in text:
+            if len(state.messages) < 16:
+                state.messages.append(text)
+            return
+        sys.stderr.write(f"MuJoCo warning: {text}\n")
+    except BaseException:                                   # noqa: BLE001 - nothing may escape into C
+        pass
+
+
+def _install_warning_handler() -> None:
+    """Route MuJoCo's warnings through :func:`_on_mujoco_warning` unless someone else already
+    set a handler (theirs is kept)."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_on_mujoco_warning)
 
 
 class BaxterEnv(gym.Env):
@@ -145,36 +208,68 @@ class BaxterEnv(gym.Env):
         self._unstable_count = 0
         #: Why this episode's simulation became unstable (None while it is sound).
         self.unstable_: str | None = None
+        _install_warning_handler()
 
     # ------------------------------------------------------------------ episode
     def reset(self, *, seed: int | None = None,
-              options: dict[str, Any] | None = None) -> tuple[dict, dict]:
-        super().reset(seed=seed)
-        options = dict(options or {})
+              options: Mapping[str, Any] | None = None) -> tuple[dict, dict]:
+        """Start an episode (see the module docstring for the options).
+
+        Everything is validated first: a bad seed or option raises :class:`OptionError` and
+        changes nothing (the episode in progress can go on).
+        """
+        seed, checked = self._check_reset(seed, options)
+        try:
+            return self._apply_reset(seed, checked)
+        except BaseException:
+            # a failure after the state was touched (a bug, or Ctrl-C): the env needs a new reset
+            self.reference = None
+            raise
+
+    def _check_reset(self, seed: int | None,
+                     options: Mapping[str, Any] | None) -> tuple[int | None, dict[str, Any]]:
+        """The validated seed and options (the task's own included), changing nothing."""
+        if seed is not None:
+            if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+                raise OptionError(f"reset seed must be None or an integer >= 0, got {seed!r}")
+            seed = int(seed)
+        if options is None:
+            options = {}
+        if not isinstance(options, Mapping):
+            raise OptionError(f"reset options must be a dict of option name to value, got "
+                              f"{type(options).__name__} {options!r:.60}; e.g. options={{'payload_mass': 0.94}}")
         allowed = COMMON_OPTIONS + self.task.option_keys
-        unknown = sorted(set(options) - set(allowed))
+        unknown = sorted((repr(key) for key in options if key not in allowed), key=str)
         if unknown:
-            raise OptionError(f"unknown reset option(s) {', '.join(map(repr, unknown))}; "
-                              f"allowed: {', '.join(allowed)}")
-        mujoco.mj_resetData(self.model, self.data)
-        mass = options.get("payload_mass", self.task.default_payload_mass)
-        if isinstance(mass, bool) or not isinstance(mass, (int, float, np.floating, np.integer)) \
-                or not np.isfinite(mass) or mass < 0:
-            raise OptionError(f"option 'payload_mass' must be a number of kg >= 0, got {mass!r}")
-        self.physics.set_payload_mass(float(mass))
+            raise OptionError(f"unknown reset option(s) {', '.join(unknown)}; allowed: {', '.join(allowed)}")
+        checked: dict[str, Any] = {"payload_mass": check_payload_mass(
+            options.get("payload_mass", self.task.default_payload_mass))}
         try:
             trajectory = JointReference.parse_option(options.get("reference", self._default_reference))
-            self.reference = JointReference.from_trajectory(
+            checked["reference"] = JointReference.from_trajectory(
                 trajectory, self.control_dt, trajectory.duration + self.task.settle_time, 7)
         except ReferenceInputError as exc:
             raise OptionError(f"option 'reference': {exc}") from None
         if "initial_qpos" in options:
-            qpos = _vector("initial_qpos", options["initial_qpos"], 7)
+            qpos = check_vector("option 'initial_qpos'", options["initial_qpos"], 7, error=OptionError)
             limits = self.handles.joint_limits
             outside = (qpos < limits[:, 0]) | (qpos > limits[:, 1])
             if np.any(outside):
-                joint = self.handles.joint_names[int(np.argmax(outside))]
-                raise OptionError(f"option 'initial_qpos': {joint} is outside its joint limits")
+                j = int(np.argmax(outside))
+                raise OptionError(f"option 'initial_qpos': {self.handles.joint_names[j]} = {qpos[j]:.4g} rad "
+                                  f"is outside its joint limits [{limits[j, 0]:.4g}, {limits[j, 1]:.4g}] rad")
+            checked["initial_qpos"] = qpos
+        checked.update(self.task.check_options({k: options[k] for k in self.task.option_keys if k in options}))
+        return seed, checked
+
+    def _apply_reset(self, seed: int | None, checked: dict[str, Any]) -> tuple[dict, dict]:
+        super().reset(seed=seed)
+        mujoco.mj_resetData(self.model, self.data)
+        _MUJOCO_WARNINGS.messages.clear()
+        self.physics.set_payload_mass(checked["payload_mass"])
+        self.reference = checked["reference"]
+        if "initial_qpos" in checked:
+            qpos = checked["initial_qpos"]
         else:
             qpos = self.reference.q[0] + self.np_random.uniform(-1e-3, 1e-3, 7)
             qpos = np.clip(qpos, self.handles.joint_limits[:, 0], self.handles.joint_limits[:, 1])
@@ -182,7 +277,8 @@ class BaxterEnv(gym.Env):
         self.data.qvel[self._dof_adr] = 0.0
         self.data.ctrl[:] = 0.0
         self._n_steps = self.reference.n_steps
-        self.task.initialize_episode(self.physics, self.np_random, options)
+        self.task.initialize_episode(self.physics, self.np_random,
+                                     {k: checked[k] for k in self.task.option_keys if k in checked})
         mujoco.mj_forward(self.model, self.data)
         self._step = 0
         self._unstable_count = self._instability_count()
@@ -192,17 +288,29 @@ class BaxterEnv(gym.Env):
     def step(self, action: np.ndarray) -> tuple[dict, float, bool, bool, dict]:
         if self.reference is None:
             raise RuntimeError("call reset() before step()")
-        torque = np.asarray(action, dtype=float)
+        torque = action if type(action) is np.ndarray and action.dtype == np.float64 else _as_action(action)
         if torque.shape != (7,):
-            raise ValueError(f"action must have shape (7,) (N·m), got {torque.shape}")
-        if not math.isfinite(torque @ torque):
-            raise ValueError("action contains NaN or inf")
-        # the motors are ctrl-limited to the effort limits: MuJoCo clamps the command itself
+            raise ActionError(f"action must have shape (7,) (N·m), got {torque.shape}")
+        # a finite sum means no NaN and no inf; a sum that overflowed (1e308 + 1e308) is checked
+        # element by element, so a huge finite action is clipped, not refused (Python floats:
+        # no overflow warning)
+        values = torque.tolist()
+        if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
+            raise ActionError("action contains NaN or inf")
+        # the motors are ctrl-limited to the effort limits, so MuJoCo clamps a command itself; one
+        # beyond +-1e10, though, it zeroes as a "bad control": clip those here (rare, so not always)
+        if max(values) > _HUGE_TORQUE or min(values) < -_HUGE_TORQUE:
+            torque = np.clip(torque, self._low, self._high)
         if self._ctrl_view is not None:
             self._ctrl_view[:] = torque
         else:
             self.data.ctrl[self._act_ids] = torque
-        mujoco.mj_step(self.model, self.data)
+        state = _MUJOCO_WARNINGS
+        state.stepping = True
+        try:
+            mujoco.mj_step(self.model, self.data)
+        finally:
+            state.stepping = False
         self._step += 1
         task = self.task
         task.after_step(self.physics, self._step * self.control_dt)
@@ -212,8 +320,11 @@ class BaxterEnv(gym.Env):
         if self._instability_count() != self._unstable_count:
             # MuJoCo found NaN, inf or huge positions, velocities or accelerations and reset the
             # state by itself: the episode is void
-            self.unstable_ = (f"the simulation became unstable at t = {self.time:.3f} s (MuJoCo: NaN, inf or "
-                              f"huge state); no result of this episode is valid")
+            said = _MUJOCO_WARNINGS.messages
+            detail = said[-1].rstrip(". ") if said else "NaN, inf or huge state"
+            said.clear()
+            self.unstable_ = (f"the simulation became unstable at t = {self.time:.3f} s (MuJoCo: {detail}); "
+                              f"no result of this episode is valid")
             terminated = True
             info = {**info, "unstable": self.unstable_}
         if truncated or terminated:
@@ -276,7 +387,12 @@ class BaxterEnv(gym.Env):
             return None
         if self._renderer is None:
             height, width = self.render_size
-            self._renderer = mujoco.Renderer(self.model, height=height, width=width)
+            with warnings.catch_warnings(record=True) as said:     # GLFW's complaints become the reason
+                warnings.simplefilter("always")
+                try:
+                    self._renderer = mujoco.Renderer(self.model, height=height, width=width)
+                except Exception as exc:                           # mujoco.FatalError, RuntimeError
+                    raise RenderError(_render_hint(exc, [str(w.message) for w in said])) from None
         self._renderer.update_scene(self.data, camera=self.task.camera)
         self.task.decorate_scene(self._renderer.scene)
         return self._renderer.render().copy()
@@ -285,6 +401,34 @@ class BaxterEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _as_action(action: object) -> np.ndarray:
+    """``action`` as a float64 array, or :class:`ActionError` for anything that is not numbers."""
+    try:
+        array = np.asarray(action)
+        if array.dtype.kind not in "iuf":
+            raise TypeError
+        return array.astype(np.float64, copy=False)
+    except (TypeError, ValueError):
+        text = " ".join(repr(action).split())
+        raise ActionError(f"action must be 7 numbers (joint torques, N·m), got "
+                          f"{text[:80] + '...' if len(text) > 80 else text}") from None
+
+
+def _render_hint(exc: Exception, said: list[str]) -> str:
+    """One line: why rendering failed and how to fix it."""
+    backend = os.environ.get("MUJOCO_GL", "")
+    # the first complaint names the cause (GLFW: "(65550) b'X11: The DISPLAY environment variable
+    # is missing'"); MuJoCo's own error after it only says that there is no context
+    reasons = [" ".join(str(text).split()) for text in (*said, exc) if str(text).strip()]
+    reason = re.sub(r"^\(\d+\) b?'(.*)'$", r"\1", reasons[0]) if reasons else type(exc).__name__
+    if backend.lower() == "egl":
+        fix = "EGL is not usable here: set MUJOCO_GL=osmesa (software rendering) before starting Python"
+    else:
+        fix = ("on a machine without a display set MUJOCO_GL=egl (or MUJOCO_GL=osmesa) before starting "
+               "Python, e.g. MUJOCO_GL=egl python ...")
+    return f"cannot render: no OpenGL context ({reason}); {fix}"
 
 
 def _as_slice(indices: np.ndarray) -> slice | np.ndarray:

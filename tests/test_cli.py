@@ -235,7 +235,7 @@ def test_error_cases_exit_2_with_one_line(pour_files, tmp_path):
         (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--goal-cup", "5,5,-0.22"),
          ("goal-cup", "off the table")),
         (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--duration", "0.01"),
-         ("'--duration': 0.01 is not in the range 0.1<=x<=600",)),
+         ("--duration must be a positive number of s in [0.1, 3600], got 0.01",)),
         (("capture", "pour", "--from-lasa", "Sine", "-o", str(tmp_path / "d.npz")), ("use the draw task",)),
         (("capture", "draw", "--from-lasa", "Sinus", "-o", str(tmp_path / "d.npz")),
          ("unknown LASA shape 'Sinus'",)),
