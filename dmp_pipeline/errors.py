@@ -21,3 +21,7 @@ class NotFittedError(InvalidInputError):
 
 class ConvergenceWarning(UserWarning):
     """An iterative fit (EM) stopped at its iteration limit before meeting its tolerance."""
+
+
+class ModelSelectionWarning(UserWarning):
+    """BIC chose the largest number of components it was allowed: the cap, not BIC, chose it."""

@@ -291,23 +291,40 @@ def fit_gmm(X: np.ndarray, n_components: int, *, rng: np.random.Generator | int 
 
 
 def fit_gmm_bic(X: np.ndarray, max_components: int, *,
-                rng: np.random.Generator | int | None = 0, **kwargs) -> tuple[GaussianMixture2D,
-                                                                              np.ndarray]:
-    """Fit K = 1..max_components and keep the lowest BIC, eq. (16).
+                rng: np.random.Generator | int | None = 0, patience: int | None = None,
+                **kwargs) -> tuple[GaussianMixture2D, np.ndarray]:
+    """Fit K = 1, 2, ... and keep the lowest BIC, eq. (16).
 
     Returns ``(best_mixture, bic)`` where ``bic`` has shape (max_components,)
-    with the score of each K (index K - 1). Other keyword arguments go to
-    :func:`fit_gmm`. Each K gets its own child seed, so a sweep is reproducible.
+    with the score of each K tried (index K - 1; ``inf`` for K not tried). With
+    ``patience`` the sweep stops once BIC has not improved for that many consecutive K
+    (the choice is then interior: the next ``patience`` K were all worse); None tries every
+    K up to ``max_components``. Each K gets its own child seed, so a sweep is reproducible
+    and a K's fit does not depend on where the sweep stops. Other keyword arguments go to
+    :func:`fit_gmm`; EM non-convergence of the sweep's fits is warned about once, for the
+    chosen K only (:class:`~dmp_pipeline.errors.ConvergenceWarning`).
     """
     X = _check_data(X)
     max_components = check_int("max_components", max_components, minimum=1)
+    if patience is not None:
+        patience = check_int("patience", patience, minimum=1)
     rng = np.random.default_rng(rng)
     seeds = rng.integers(0, 2**63 - 1, size=max_components)
     scores = np.full(max_components, np.inf)
     best: GaussianMixture2D | None = None
-    for k in range(1, min(max_components, X.shape[0]) + 1):
-        mixture = fit_gmm(X, k, rng=int(seeds[k - 1]), **kwargs)
-        scores[k - 1] = bic_score(mixture.log_likelihood, k, X.shape[0])
-        if best is None or scores[k - 1] < scores[best.n_components - 1]:
-            best = mixture
+    since_best = 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        for k in range(1, min(max_components, X.shape[0]) + 1):
+            mixture = fit_gmm(X, k, rng=int(seeds[k - 1]), **kwargs)
+            scores[k - 1] = bic_score(mixture.log_likelihood, k, X.shape[0])
+            if best is None or scores[k - 1] < scores[best.n_components - 1]:
+                best, since_best = mixture, 0
+            else:
+                since_best += 1
+                if patience is not None and since_best >= patience:
+                    break
+    if not best.converged:
+        warnings.warn(f"EM did not converge for the chosen K = {best.n_components} ({X.shape[0]} samples): "
+                      f"raise max_iter or tol", ConvergenceWarning, stacklevel=2)
     return best, scores

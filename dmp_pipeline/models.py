@@ -54,6 +54,9 @@ key                dtype / shape            meaning
 ``goal``           float64 (n_dof,)         mean demonstrated goal (rad or m)
 ``duration``       float64 ()               mean demonstrated duration (s)
 ``unit_scaling``   bool (n_dof,)            DOFs under the unit-scaling rule
+``smoothing_*``    method str, residual_rms how the demos' derivatives were estimated
+                   and lam (n_demos, n_dof), (:meth:`dmp_pipeline.DemoSet.smoothing_report`;
+                   window int ()            optional: older files report ``"unknown"``)
 GMMDMP             see :meth:`GMMDMP._learned_arrays`: ``n_components`` int (n_dof,),
                    ``weights`` (n_dof, K_max), ``means`` (n_dof, K_max, 2), ``covariances``
                    (n_dof, K_max, 2, 2) (beyond a DOF's K: weight 0, identity covariance),
@@ -71,13 +74,14 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from .demos import DemoSet
 from .dmp import DMPParameters, forcing_targets, integrate, phase
-from .errors import InvalidInputError, NotFittedError
+from .errors import InvalidInputError, ModelSelectionWarning, NotFittedError
 from .gmm import bic_score, fit_gmm, fit_gmm_bic
 from .gmr import gmr_batch, gmr_mean_batch
 from .npz_format import load_npz_checked, require_keys, save_npz_atomic
@@ -176,6 +180,7 @@ class DMPModel:
         self.start_ = demos.starts.mean(axis=0)
         self.goal_ = demos.goals.mean(axis=0)
         self.duration_ = float(demos.durations.mean())
+        self.smoothing_ = demos.smoothing_report()
         self._fit_forcing(self.phase_data_, self.forcing_data_, progress)
         return self
 
@@ -264,6 +269,10 @@ class DMPModel:
             "start": self.start_, "goal": self.goal_,
             "duration": np.array(self.duration_),
             "unit_scaling": self.unit_scaling_,
+            "smoothing_method": np.array(str(self.smoothing_["method"])),
+            "smoothing_residual_rms": np.asarray(self.smoothing_["residual_rms"], float),
+            "smoothing_lam": np.asarray(self.smoothing_["lam"], float),
+            "smoothing_window": np.array(int(self.smoothing_["window"])),
         }
         arrays.update(self._learned_arrays())
         save_npz_atomic(path, MODEL_FORMAT, MODEL_VERSION, arrays)
@@ -297,6 +306,13 @@ class DMPModel:
             model.goal_ = np.asarray(arrays["goal"], float)
             model.duration_ = check_duration("duration", float(arrays["duration"]))
             model.unit_scaling_ = np.asarray(arrays["unit_scaling"], bool)
+            model.smoothing_ = ({"method": str(arrays["smoothing_method"]),
+                                 "residual_rms": np.asarray(arrays["smoothing_residual_rms"], float),
+                                 "lam": np.asarray(arrays["smoothing_lam"], float),
+                                 "window": int(arrays["smoothing_window"])}
+                                if "smoothing_method" in arrays else
+                                {"method": "unknown", "residual_rms": np.zeros((0, model.n_dof_)),
+                                 "lam": np.zeros((0, model.n_dof_)), "window": 0})
             for name in ("start_", "goal_", "unit_scaling_"):
                 if getattr(model, name).shape != (model.n_dof_,):
                     raise InvalidInputError(f"field {name[:-1]!r} has the wrong shape")
@@ -318,8 +334,14 @@ class GMMDMP(DMPModel):
 
     Parameters
     ----------
-    max_components : int
-        Largest K tried; K is chosen by BIC (eq. 16) over 1..max_components.
+    max_components : int, default 10
+        Largest K tried; K is chosen by BIC (eq. 16) over 1, 2, ... A cap that BIC's choice
+        reaches is warned about (:class:`~dmp_pipeline.errors.ModelSelectionWarning`,
+        ``bic_at_cap_``): then the cap, not BIC, chose the model.
+    bic_patience : int or None, default None
+        Stop a DOF's sweep once BIC has not improved for this many consecutive K (the choice
+        is then interior), so a large ``max_components`` costs only the K up to BIC's minimum
+        plus ``bic_patience``; None sweeps every K up to ``max_components``.
     n_components : int, optional
         An explicit K for every DOF (skips the BIC sweep).
     phase_coordinate : {"log", "linear"}
@@ -345,6 +367,8 @@ class GMMDMP(DMPModel):
     ----------
     weights_, means_, covariances_ : list (one per DOF) of arrays (K,), (K, 2), (K, 2, 2)
     n_components_ : ndarray (n_dof,) int
+    bic_at_cap_ : ndarray (n_dof,) bool
+        DOFs whose chosen K is ``max_components``.
     bic_ : ndarray (n_dof, max_components)
         BIC score of each K (inf where not evaluated; all inf except the chosen
         K's entry when ``n_components`` is given).
@@ -355,7 +379,8 @@ class GMMDMP(DMPModel):
     phase_data_ (N,), forcing_data_ (N, n_dof), demo_index_ (N,) : the training data of eq. (5).
     """
 
-    def __init__(self, max_components: int = 10, *, n_components: int | None = None,
+    def __init__(self, max_components: int = 10, *, bic_patience: int | None = None,
+                 n_components: int | None = None,
                  phase_coordinate: str = "log", reg_covar: float = 1e-6, tol: float = 1e-4,
                  max_iter: int = 500, n_init: int = 1, random_state: int = 0, l1: float = 25.0, l2: float = 10.0,
                  alpha1: float = 8.0, alpha2: float = 8.0,
@@ -366,6 +391,7 @@ class GMMDMP(DMPModel):
                          amplitude_ratio=amplitude_ratio,
                          terminal_correction=terminal_correction)
         self.max_components = max_components
+        self.bic_patience = bic_patience
         self.n_components = n_components
         self.phase_coordinate = phase_coordinate
         self.reg_covar = reg_covar
@@ -376,12 +402,14 @@ class GMMDMP(DMPModel):
 
     @classmethod
     def _param_names(cls) -> list[str]:
-        return ["max_components", "n_components", "phase_coordinate", "reg_covar", "tol", "max_iter", "n_init",
-                "random_state"] + super()._param_names()
+        return ["max_components", "bic_patience", "n_components", "phase_coordinate", "reg_covar", "tol",
+                "max_iter", "n_init", "random_state"] + super()._param_names()
 
     def _validate_params(self) -> None:
         super()._validate_params()
         check_int("max_components", self.max_components, minimum=1)
+        if self.bic_patience is not None:
+            check_int("bic_patience", self.bic_patience, minimum=1)
         if self.n_components is not None:
             check_int("n_components", self.n_components, minimum=1)
         check_positive("reg_covar", self.reg_covar)
@@ -414,7 +442,7 @@ class GMMDMP(DMPModel):
             data = np.column_stack([xi, f[:, dof]])
             if self.n_components is None:
                 mixture, scores = fit_gmm_bic(data, self.max_components, rng=int(seeds[dof]),
-                                              **options)
+                                              patience=self.bic_patience, **options)
                 self.bic_[dof, :scores.size] = scores
             else:
                 mixture = fit_gmm(data, self.n_components, rng=int(seeds[dof]), **options)
@@ -429,6 +457,13 @@ class GMMDMP(DMPModel):
             if progress is not None:
                 progress(dof + 1, f.shape[1])
         self.n_components_ = np.array(chosen, dtype=int)
+        self.bic_at_cap_ = (self.n_components_ >= self.max_components) & (self.n_components is None)
+        if self.bic_at_cap_.any():
+            names = ", ".join(self.names_[i] if hasattr(self, "names_") else str(i)
+                              for i in np.flatnonzero(self.bic_at_cap_))
+            warnings.warn(f"BIC chose the cap max_components={self.max_components} for {names}: raise "
+                          f"max_components (the cap, not BIC, chose the model)", ModelSelectionWarning,
+                          stacklevel=3)
         self.log_likelihood_ = np.array(log_likelihood)
         self.converged_ = np.array(converged, dtype=bool)
 
@@ -482,6 +517,7 @@ class GMMDMP(DMPModel):
         if not all(np.all(np.isfinite(m)) for m in self.means_):
             raise ValueError("mixture means contain NaN or inf")
         self.bic_ = np.asarray(arrays["bic"], float)
+        self.bic_at_cap_ = (self.n_components_ >= self.max_components) & (self.n_components is None)
         self.log_likelihood_ = np.asarray(arrays["log_likelihood"], float)
         self.converged_ = np.asarray(arrays["converged"], bool)
 

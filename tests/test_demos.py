@@ -303,7 +303,7 @@ def test_savgol_derivatives_of_noisy_sine_beat_finite_differences(window):
 def test_savgol_derivatives_exact_for_a_cubic():
     t = np.linspace(0.0, 1.0, 101)
     q = np.column_stack([1 + 2 * t - 3 * t**2 + 0.5 * t**3, t**2])
-    (kin,) = DemoSet.from_arrays([q], times=[t]).kinematics()
+    (kin,) = DemoSet.from_arrays([q], times=[t], savgol_window=11).kinematics()
     np.testing.assert_allclose(kin.qd[:, 0], 2 - 6 * t + 1.5 * t**2, atol=1e-9)
     np.testing.assert_allclose(kin.qdd[:, 0], -6 + 3 * t, atol=1e-7)
     np.testing.assert_allclose(kin.qdd[:, 1], 2.0, atol=1e-7)
@@ -331,6 +331,53 @@ def test_nearly_uniform_times_are_not_resampled():
     t = np.arange(100) * 0.01
     t[1:-1] += 1e-6                                               # 0.01 % jitter < 0.1 % tolerance
     q = np.sin(t)[:, None]
-    (kin,) = DemoSet.from_arrays([q], times=[t]).kinematics()
+    (kin,) = DemoSet.from_arrays([q], times=[t], savgol_window=11).kinematics()
     np.testing.assert_array_equal(kin.q, q)
     np.testing.assert_array_equal(kin.t, t - t[0])
+
+
+# ------------------------------------------------------------------ the default: GCV smoothing spline
+@pytest.mark.parametrize(("noise", "rate"), [(1e-3, 100.0), (1e-2, 100.0), (1e-3, 1000.0)])
+def test_default_smoothing_is_chosen_from_the_data(noise, rate):
+    """A sine with known white noise: the GCV spline's residual estimates the noise level, and its
+    derivatives beat every fixed Savitzky-Golay window we used to ship (11 samples) at any rate."""
+    dt = 1.0 / rate
+    t, q, velocity, acceleration = noisy_sine(noise, dt=dt)
+    demos = DemoSet.from_arrays([q], dt=dt, savgol_window=None)
+    report = demos.smoothing_report()
+    assert report["method"] == "spline-gcv" and report["residual_rms"].shape == (1, 1)
+    assert 0.7 * noise < report["residual_rms"][0, 0] < 1.2 * noise      # the noise, within 30 %
+    (kin,) = demos.kinematics()
+    (fixed,) = DemoSet.from_arrays([q], dt=dt, savgol_window=11).kinematics()
+    inner = slice(len(t) // 20, -len(t) // 20)                              # boundaries apart
+    assert rms((kin.qdd[:, 0] - acceleration)[inner]) < rms((fixed.qdd[:, 0] - acceleration)[inner])
+    assert rms((kin.qd[:, 0] - velocity)[inner]) < rms((fixed.qd[:, 0] - velocity)[inner])
+    assert 0 < rms(kin.q[:, 0] - q) < 1.2 * noise                              # positions smoothed
+
+
+def test_smoothing_can_be_fixed_and_round_trips_through_files(tmp_path):
+    t, q, _, _ = noisy_sine(1e-3, dt=0.01)
+    light = DemoSet.from_arrays([q], dt=0.01, savgol_window=None, smoothing=1e-12).smoothing_report()
+    heavy = DemoSet.from_arrays([q], dt=0.01, savgol_window=None, smoothing=1e-3).smoothing_report()
+    assert light["method"] == "spline" and light["lam"][0, 0] == 1e-12
+    assert light["residual_rms"][0, 0] < heavy["residual_rms"][0, 0]
+    for demos in (DemoSet.from_arrays([q], dt=0.01, savgol_window=None, smoothing=1e-6),
+                  DemoSet.from_arrays([q], dt=0.01, savgol_window=None), DemoSet.from_arrays([q], dt=0.01)):
+        demos.save(tmp_path / "d.npz")
+        loaded = DemoSet.load(tmp_path / "d.npz")
+        assert loaded == demos and loaded.smoothing_report()["method"] == demos.smoothing_report()["method"]
+    with pytest.raises(InvalidInputError, match="smoothing"):
+        DemoSet.from_arrays([q], dt=0.01, smoothing=-1.0)
+    with pytest.raises(InvalidInputError, match="smoothing spline needs"):
+        DemoSet.from_arrays([q[:4]], dt=0.01, savgol_window=None)
+
+
+def test_a_fitted_model_reports_and_saves_the_smoothing(tmp_path):
+    from dmp_pipeline import GMMDMP
+
+    t, q, _, _ = noisy_sine(2e-3, dt=0.01)
+    model = GMMDMP(max_components=3).fit(DemoSet.from_arrays([q, q[::-1]], dt=0.01, savgol_window=None))
+    assert model.smoothing_["method"] == "spline-gcv" and model.smoothing_["residual_rms"].shape == (2, 1)
+    model.save(tmp_path / "m.npz")
+    loaded = GMMDMP.load(tmp_path / "m.npz")
+    np.testing.assert_array_equal(loaded.smoothing_["residual_rms"], model.smoothing_["residual_rms"])

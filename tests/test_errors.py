@@ -62,7 +62,9 @@ def test_non_numeric_samples():
 
 def test_demo_shorter_than_savgol_window():
     with pytest.raises(InvalidInputError, match=r"demo 1 has 10 samples, fewer than .*savgol_window=11"):
-        DemoSet.from_arrays([Q20, Q20[:10]], dt=0.01)
+        DemoSet.from_arrays([Q20, Q20[:10]], dt=0.01, savgol_window=11)
+    with pytest.raises(InvalidInputError, match=r"demo 1 has 4 samples, fewer than the 5 the smoothing spline"):
+        DemoSet.from_arrays([Q20, Q20[:4]], dt=0.01, savgol_window=None)
     with pytest.raises(InvalidInputError, match="savgol_window=21"):
         DemoSet.from_arrays([Q20], dt=0.01, savgol_window=21)
 
@@ -199,8 +201,11 @@ def test_csv_nan_sample_and_too_few_rows(write_recorder_csv, recorder_rows):
     assert str(info.value) == f"{path}, line 7: left_e0 is 'nan' (NaN or inf)"
     short = write_recorder_csv("short.csv", data=recorder_rows(5))
     with pytest.raises(InvalidInputError) as info:
-        DemoSet.from_csv(short, LEFT_ARM)
+        DemoSet.from_csv(short, LEFT_ARM, savgol_window=11)
     assert str(info.value) == f"{short}: 5 samples, fewer than the filter window savgol_window=11"
+    shorter = write_recorder_csv("shorter.csv", data=recorder_rows(4))
+    with pytest.raises(InvalidInputError, match=r"shorter\.csv: 4 samples, fewer than the 5 the smoothing spline"):
+        DemoSet.from_csv(shorter, LEFT_ARM, savgol_window=None)
     with pytest.raises(InvalidInputError, match=r"short\.csv: 5 samples, .*savgol_window=7"):
         DemoSet.from_csv([write_recorder_csv("ok.csv"), short], LEFT_ARM, savgol_window=7)
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from scipy.stats import multivariate_normal
@@ -244,3 +246,29 @@ def test_kmeans_with_more_clusters_than_distinct_points_has_no_nan():
     labels, centres = gmm.kmeans(X, 5, np.random.default_rng(0))
     assert np.all(np.isfinite(centres))
     assert np.bincount(labels, minlength=5).min() > 0
+
+
+def test_bic_sweep_with_patience_stops_after_the_minimum_and_agrees_with_the_full_sweep():
+    rng = np.random.default_rng(3)
+    centres = np.array([[0.0, 0.0], [4.0, 0.0], [0.0, 4.0]])
+    X = np.concatenate([c + rng.normal(size=(300, 2)) * 0.5 for c in centres])
+    full, full_scores = gmm.fit_gmm_bic(X, 10, rng=1)
+    early, early_scores = gmm.fit_gmm_bic(X, 10, rng=1, patience=2)
+    assert full.n_components == early.n_components == 3
+    tried = np.isfinite(early_scores)
+    assert tried.sum() == 3 + 2                                   # K = 1..3, then two worse ones
+    np.testing.assert_array_equal(early_scores[tried], full_scores[tried])   # same seeds per K
+
+
+def test_a_bic_choice_at_the_cap_is_warned_about():
+    from dmp_pipeline import GMMDMP
+    from dmp_pipeline.errors import ModelSelectionWarning
+    from dmp_pipeline.synthetic import synthetic_demos
+
+    demos = synthetic_demos(3, 2, 200, seed=0)
+    with pytest.warns(ModelSelectionWarning, match="max_components=2"):
+        model = GMMDMP(max_components=2).fit(demos)
+    assert model.bic_at_cap_.all()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ModelSelectionWarning)
+        assert not GMMDMP(max_components=40, bic_patience=3).fit(demos).bic_at_cap_.any()

@@ -784,9 +784,11 @@ def test_a_200k_row_csv_is_captured_and_fitted_cheaply(tmp_path):
     assert done.returncode == 0, done.stderr
     seconds, max_rss_kb = map(float, done.stdout.split()[-2:])
     assert seconds < 90 and max_rss_kb < 1_000_000, (seconds, max_rss_kb)
-    warning_lines = [line for line in done.stderr.splitlines() if line.startswith("warning: ")]
+    warning_lines = [line for line in done.stderr.splitlines()
+                     if line.startswith("warning: ") and "resampled" in line]
     assert len(warning_lines) == 1, done.stderr
     assert "huge.csv: 200,000 samples over 2000 s resampled to 2,000" in warning_lines[0]
+    assert all(line.startswith(("warning: ", "[")) or not line.strip() for line in done.stderr.splitlines())
     assert DemoSet.load(tmp_path / "d.npz").positions[0].shape == (MAX_DEMO_SAMPLES, 7)
 
 

@@ -44,6 +44,7 @@ def test_fitted_attributes(gmm7, synthetic7):
     assert len(gmm7.weights_) == len(gmm7.means_) == len(gmm7.covariances_) == n_dof
     assert gmm7.n_components_.shape == (n_dof,)
     assert gmm7.bic_.shape == (n_dof, 10)
+    np.testing.assert_array_equal(gmm7.bic_at_cap_, gmm7.n_components_ == 10)
     assert gmm7.log_likelihood_.shape == (n_dof,)
     assert gmm7.unit_scaling_.shape == (n_dof,) and gmm7.unit_scaling_.dtype == bool
     assert not np.any(gmm7.unit_scaling_)               # every synthetic joint really moves
