@@ -392,9 +392,14 @@ def envs(quiet: bool, as_json: bool, rerun_path: Path | None, spawn: bool) -> No
 @click.option("--from-lasa", "lasa_shape", metavar="SHAPE",
               help="Use real handwriting: the LASA shape SHAPE (e.g. Sine) placed on the drawing paper "
                    "(draw; -n takes the first n of its demonstrations).")
+@click.option("--sensor-noise", type=float, metavar="STD",
+              help="Sensor noise of the simulated demonstrations: pour (joint space) the encoder noise std "
+                   "in rad, 0..0.05 [2e-4]; draw (task space) white noise std in m, 0..0.01, added to the "
+                   "recorded tool point [0].")
 @common_options
 def capture(task: str, n_demos: int, seed: int, output: Path, csv_files: tuple[Path, ...], arm: str,
-            lasa_shape: str | None, quiet: bool, as_json: bool, rerun_path: Path | None, spawn: bool) -> None:
+            lasa_shape: str | None, sensor_noise: float | None, quiet: bool, as_json: bool,
+            rerun_path: Path | None, spawn: bool) -> None:
     """Record demonstrations of TASK (pour or draw) and write them to a .npz file.
 
     Simulated kinesthetic teaching by default: a compliant "hand" guides the arm in MuJoCo,
@@ -414,6 +419,10 @@ def capture(task: str, n_demos: int, seed: int, output: Path, csv_files: tuple[P
         raise BadInput("-n/--n-demos does not apply to --from-csv (one demonstration per file)")
     if (csv_files or lasa_shape) and _given("seed"):
         raise BadInput("--seed applies to simulated demonstrations only")
+    if (csv_files or lasa_shape) and sensor_noise is not None:
+        raise BadInput("--sensor-noise applies to simulated demonstrations only")
+    if sensor_noise is not None:
+        sensor_noise = stages.check_sensor_noise(task, sensor_noise, name="--sensor-noise", error=BadInput)
     if not csv_files and _given("arm"):
         raise BadInput("--arm applies to --from-csv only")
     _check_paths(csv_files, [output, rerun_path])
@@ -424,7 +433,7 @@ def capture(task: str, n_demos: int, seed: int, output: Path, csv_files: tuple[P
     with _recording(rerun_path, spawn, f"capture-{task}", quiet) as recording, \
             reporter.progress("  demonstrations") as update:
         demos = stages.capture(task, count, seed, source=source, files=[str(p) for p in csv_files], arm=arm,
-                               shape=lasa_shape or "Sine", progress=update)
+                               shape=lasa_shape or "Sine", sensor_noise=sensor_noise, progress=update)
         demos.save(output)
         space = demos.space
         recording.log_demos(demos)
@@ -640,8 +649,8 @@ def run(scenario: str | None, runs_dir: Path, overrides: tuple[str, ...], quiet:
         rerun_path: Path | None, spawn: bool) -> None:
     """Run a scenario end to end: capture -> fit -> retarget -> track, and check the results.
 
-    SCENARIO is a .toml file or the name of a bundled one (pour, pour_other_cup, draw_sine,
-    circle_payload); default: pour. Every run gets its own directory RUNS_DIR/<name>-<time>/
+    SCENARIO is a .toml file or the name of a bundled one (pour, pour_other_cup, pour_noisy, draw_sine,
+    draw_noisy, circle_payload); default: pour. Every run gets its own directory RUNS_DIR/<name>-<time>/
     with the demonstrations, the model, the trajectories, the tracking series, metrics.json,
     run.rrd and manifest.json (versions, seeds, every parameter). Exit code 1 if a check
     of the scenario fails.

@@ -227,7 +227,8 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
         with reporter.progress("  demonstrations") as update:
             demos = _in_stage(f"{where}capture", stages.capture, scenario["task"], capture["n_demos"], seed,
                               source=capture["source"], files=capture["files"], arm=capture["arm"],
-                              shape=capture["shape"], progress=update)
+                              shape=capture["shape"], sensor_noise=capture.get("sensor_noise"),
+                              progress=update)
         demos.save(directory / artifacts.DEMOS)
         manifest.add("demos", None, artifacts.DEMOS)
         space = demos.space

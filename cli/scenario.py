@@ -20,6 +20,10 @@ Schema (every table and key; defaults in brackets)::
                                    # current directory when given with --set)
     arm = "left"                   # "left" | "right" ["left"] (csv only)
     shape = "Sine"                 # str ["Sine"] (lasa only: a LASA handwriting shape, placed on the paper)
+    sensor_noise = 2e-3            # float [none: the demonstrator's defaults] (simulated only):
+                                   # pour: joint encoder noise std, rad, 0..0.05 (default 2e-4);
+                                   # draw: white noise std added to the recorded tool point, m,
+                                   # 0..0.01 (default 0), on top of the 2e-4 rad encoder noise
 
     [fit]
     method = "gmm"                 # "gmm" | "lwr" ["gmm"]
@@ -88,7 +92,7 @@ ENV_DEFAULT_DURATION = 20.0
 _NAME = re.compile(r"^[a-z0-9][a-z0-9_-]*$")
 
 _TOP = ("name", "description", "task", "seed", "capture", "fit", "retarget", "cases")
-_CAPTURE = ("source", "n_demos", "files", "arm", "shape")
+_CAPTURE = ("source", "n_demos", "files", "arm", "shape", "sensor_noise")
 _FIT = ("method", "max_components", "n_components", "n_init", "n_basis")
 _RETARGET = ("name", "goal", "goal_xyz", "goal_cup", "start", "duration")
 _CASE = ("name", "trajectory", "env", "controller", "payload", "duration", "env_options", "expect")
@@ -173,6 +177,13 @@ def _capture(check: _Checker, raw: object, base: Path | None, task: str) -> dict
     out["n_demos"] = (check.integer("capture.n_demos", table["n_demos"], 1, 50) if "n_demos" in table
                       else default_n)
     out["arm"] = check.string("capture.arm", table.get("arm", "left"), ("left", "right"))
+    if "sensor_noise" in table:
+        if out["source"] != "simulated":
+            check.fail("capture.sensor_noise", "applies to source = \"simulated\" only")
+        from .stages import MAX_ENCODER_NOISE, MAX_POSITION_NOISE
+
+        high = MAX_ENCODER_NOISE if task == "pour" else MAX_POSITION_NOISE          # rad | m
+        out["sensor_noise"] = check.number("capture.sensor_noise", table["sensor_noise"], 0.0, high)
     out["shape"] = check.string("capture.shape", table.get("shape", "Sine"))
     files = table.get("files", [])
     if not isinstance(files, list) or not all(isinstance(f, str) for f in files):

@@ -50,8 +50,30 @@ class StageError(InvalidInputError):
 
 
 # ----------------------------------------------------------------------------- capture
+#: Largest ``sensor_noise`` of a joint-space capture (pour): encoder noise std, rad.
+MAX_ENCODER_NOISE = 0.05
+#: Largest ``sensor_noise`` of a task-space capture (draw): tool-point position noise std, m.
+MAX_POSITION_NOISE = 0.01
+#: Stream of the task-space position noise: ``numpy.random.default_rng([seed, POSITION_NOISE_STREAM])``,
+#: apart from the demonstrator's own ``default_rng(seed)``.
+POSITION_NOISE_STREAM = 0x5E11
+
+
+def check_sensor_noise(task: str, value: Any, *, name: str = "sensor_noise",
+                       error: type[Exception] = StageError) -> float:
+    """``value`` as the ``sensor_noise`` of a simulated ``task`` capture: pour (joint space) an
+    encoder noise std in rad, 0..:data:`MAX_ENCODER_NOISE`; draw (task space) a tool-point
+    position noise std in m, 0..:data:`MAX_POSITION_NOISE`."""
+    if task == "pour":
+        return check_number(f"{name} (pour: encoder noise std)", value, minimum=0.0,
+                            maximum=MAX_ENCODER_NOISE, unit="rad", error=error)
+    return check_number(f"{name} (draw: tool-point position noise std)", value, minimum=0.0,
+                        maximum=MAX_POSITION_NOISE, unit="m", error=error)
+
+
 def capture(task: str, n_demos: int | None = 5, seed: int = 0, *, source: str = "simulated",
             files: Sequence[str] = (), arm: str = "left", shape: str = "Sine",
+            sensor_noise: float | None = None,
             progress: Callable[[int, int], None] | None = None) -> DemoSet:
     """Demonstrations for ``task`` (``"pour"`` or ``"draw"``).
 
@@ -59,8 +81,14 @@ def capture(task: str, n_demos: int | None = 5, seed: int = 0, *, source: str = 
     pouring gives joint angles, drawing tool-point positions), ``"csv"`` (Baxter SDK
     ``joint_recorder`` files, one demonstration each, joint angles of ``arm``) or
     ``"lasa"`` (the LASA handwriting ``shape`` placed on the drawing paper, tool-point
-    positions; the first ``n_demos`` of the shape's demonstrations, None: all). ``seed`` and
-    ``progress(done, n)`` apply to simulated demonstrations.
+    positions; the first ``n_demos`` of the shape's demonstrations, None: all). ``seed``,
+    ``sensor_noise`` and ``progress(done, n)`` apply to simulated demonstrations.
+
+    ``sensor_noise`` (None: the demonstrators' defaults, bit-identical to before): pour (joint
+    space) the encoder noise std in rad, 0..0.05 (default 2e-4); draw (task space) the std in m,
+    0..0.01, of white noise added to each recorded tool-point coordinate on top of the
+    demonstrator's own 2e-4 rad encoder noise (default: none). The position noise has its own
+    generator, ``default_rng([seed, POSITION_NOISE_STREAM])``: same seed, same demonstrations.
     """
     if source not in ("simulated", "csv", "lasa"):
         raise StageError(f"capture source must be simulated, csv or lasa, got {source!r}")
@@ -68,6 +96,10 @@ def capture(task: str, n_demos: int | None = 5, seed: int = 0, *, source: str = 
         raise StageError(f"demonstrations exist for the tasks pour and draw, got {task!r}")
     if n_demos is not None:
         n_demos = check_int("the number of demonstrations", n_demos, minimum=1, error=StageError)
+    if sensor_noise is not None:
+        if source != "simulated":
+            raise StageError("sensor_noise applies to simulated demonstrations only")
+        sensor_noise = check_sensor_noise(task, sensor_noise)
     if source == "csv":
         if not files:
             raise StageError("capture from CSV needs at least one file")
@@ -86,10 +118,20 @@ def capture(task: str, n_demos: int | None = 5, seed: int = 0, *, source: str = 
     if task == "pour":
         from envs.demos_pour import pour_demonstrations
 
-        return pour_demonstrations(n_demos, seed=seed, progress=progress)
+        if sensor_noise is None:
+            return pour_demonstrations(n_demos, seed=seed, progress=progress)
+        from envs.demos_pour import PourDemonstratorConfig
+
+        return pour_demonstrations(n_demos, seed=seed, config=PourDemonstratorConfig(encoder_noise=sensor_noise),
+                                   progress=progress)
     from envs.demos_draw import draw_demonstrations
 
-    return draw_demonstrations(n_demos, seed=seed, progress=progress)[1]
+    demos = draw_demonstrations(n_demos, seed=seed, progress=progress)[1]
+    if not sensor_noise:
+        return demos
+    rng = np.random.default_rng([int(seed), POSITION_NOISE_STREAM])
+    noisy = [q + rng.normal(0.0, sensor_noise, q.shape) for q in demos.positions]
+    return DemoSet.from_arrays(noisy, times=demos.times, names=demos.names, space=demos.space)
 
 
 def _lasa(shape: str, n_demos: int | None) -> DemoSet:

@@ -244,6 +244,12 @@ def test_error_cases_exit_2_with_one_line(pour_files, tmp_path):
         (("capture", "draw", "--from-lasa", "Sine", "--seed", "3", "-o", str(tmp_path / "d.npz")),
          ("--seed applies to simulated",)),
         (("capture", "pour", "-o", str(tmp_path / "nodir" / "d.npz")), ("does not exist",)),
+        (("capture", "pour", "--sensor-noise", "-1", "-o", str(tmp_path / "d.npz")),
+         ("--sensor-noise (pour: encoder noise std) must be a number of rad in [0, 0.05], got -1",)),
+        (("capture", "draw", "--sensor-noise", "0.02", "-o", str(tmp_path / "d.npz")),
+         ("--sensor-noise (draw: tool-point position noise std) must be a number of m in [0, 0.01]",)),
+        (("capture", "draw", "--from-lasa", "Sine", "--sensor-noise", "1e-3", "-o", str(tmp_path / "d.npz")),
+         ("--sensor-noise applies to simulated",)),
         (("fit", str(root / "demos.npz"), "-o", str(tmp_path / "m.npz"), "--rerun", str(root / "demos.npz")),
          ("demos.npz: is also an input",)),
         (("capture", "pour", "-o", str(tmp_path / "d.npz"), "--rerun", str(tmp_path / "d.npz")),
@@ -385,3 +391,15 @@ def test_track_without_a_trajectory_plays_the_environments_own_motion_at_its_spe
     assert short["n_steps"] == 1000
     assert max(short["max_abs_error"]) < 0.01 and short["clipped_torque_fraction"] == 0.0
     assert short["within_band_after_transient"] is None            # nothing after the 4 s transient
+
+
+def test_capture_sensor_noise_reaches_the_demonstrations(tmp_path):
+    from cli import stages
+
+    result = invoke("capture", "draw", "-n", "1", "--seed", "2", "--sensor-noise", "1e-3", "-o",
+                    str(tmp_path / "d.npz"), "--json")
+    assert result.exit_code == 0, result.output
+    written = DemoSet.load(tmp_path / "d.npz")
+    expected = stages.capture("draw", 1, 2, sensor_noise=1e-3)
+    assert written.positions[0].tobytes() == expected.positions[0].tobytes()
+    assert written.positions[0].tobytes() != stages.capture("draw", 1, 2).positions[0].tobytes()

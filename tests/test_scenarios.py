@@ -24,7 +24,7 @@ from cli.scenario import (
 from dmp_pipeline import DemoSet, Trajectory
 from dmp_pipeline.models import DMPModel
 
-BUNDLED = ("pour", "pour_other_cup", "draw_sine", "circle_payload")
+BUNDLED = ("pour", "pour_other_cup", "pour_noisy", "draw_sine", "draw_noisy", "circle_payload")
 
 
 def minimal(**changes) -> dict:
@@ -116,6 +116,12 @@ def test_defaults_are_filled_in():
      "cases[0].env_options.reference: set by the case's 'trajectory' key"),
     (minimal(capture={"source": "lasa"}), "capture.source: LASA handwriting gives drawing demonstrations"),
     (minimal(task="draw", capture={"source": "lasa", "shape": "Sinus"}), "capture.shape: unknown LASA shape"),
+    (minimal(capture={"sensor_noise": 0.06}), "capture.sensor_noise: must be in [0, 0.05], got 0.06"),
+    (minimal(task="draw", capture={"sensor_noise": 0.02}), "capture.sensor_noise: must be in [0, 0.01], got 0.02"),
+    (minimal(capture={"sensor_noise": -1e-3}), "capture.sensor_noise: must be in [0, 0.05]"),
+    (minimal(capture={"sensor_noise": "low"}), "capture.sensor_noise: must be a number"),
+    (minimal(task="draw", capture={"source": "lasa", "sensor_noise": 1e-3}),
+     "capture.sensor_noise: applies to source = \"simulated\" only"),
 ])
 def test_invalid_scenarios_name_the_key(raw, message):
     with pytest.raises(ScenarioError) as info:
@@ -132,7 +138,8 @@ def test_bad_files(tmp_path):
     broken.write_text("name = \n")
     with pytest.raises(ScenarioError, match="not valid TOML"):
         load_scenario(broken)
-    with pytest.raises(ScenarioError, match="bundled scenarios: circle_payload, draw_sine, pour, pour_other_cup"):
+    bundled = "circle_payload, draw_noisy, draw_sine, pour, pour_noisy, pour_other_cup"
+    with pytest.raises(ScenarioError, match=f"bundled scenarios: {bundled}"):
         find_scenario("juggling")
     assert find_scenario(None).name == "pour.toml"
     assert find_scenario("draw_sine") == scenario_dir() / "draw_sine.toml"
@@ -288,6 +295,55 @@ def test_draw_sine_at_reduced_size(tmp_path):
     assert Trajectory.load(result["run_dir"] / references["reproduction"]).n_dof == 7
     series = artifacts.load_tracking(result["run_dir"] / result["manifest"]["artifacts"]["tracking"]["drawing"])
     assert series["ink"].shape[1] == 2 and len(series["ink"]) > 100
+
+
+# draw_noisy runs at its full size (five demos, about 12 s): with three demos its 0.1 mm pen
+# noise already fails the ink check (3.5 mm against the demos' 1.7 mm; draw_sine passes with three)
+@pytest.mark.parametrize("name, noise, overrides", [("pour_noisy", 2e-3, ["capture.n_demos=3"]),
+                                                    ("draw_noisy", 1e-4, [])])
+def test_noisy_scenarios_at_reduced_size(tmp_path, name, noise, overrides):
+    assert load_scenario(find_scenario(name))["capture"]["sensor_noise"] == noise
+    result = _run(name, overrides, tmp_path)
+    metrics = result["metrics"]
+    assert metrics["passed"], metrics["checks"]
+
+
+def test_sensor_noise_changes_the_demonstrations_deterministically():
+    from cli import stages
+
+    def raw(demos: DemoSet) -> bytes:
+        return b"".join(q.tobytes() for q in demos.positions)
+
+    pour_default = raw(stages.capture("pour", 1, 3))
+    assert raw(stages.capture("pour", 1, 3, sensor_noise=2e-4)) == pour_default   # the default, explicitly
+    assert raw(stages.capture("pour", 1, 3, sensor_noise=0.0)) != pour_default
+    noisy = raw(stages.capture("pour", 1, 3, sensor_noise=2e-3))
+    assert noisy != pour_default and raw(stages.capture("pour", 1, 3, sensor_noise=2e-3)) == noisy
+    draw_default = stages.capture("draw", 1, 3)
+    assert raw(stages.capture("draw", 1, 3, sensor_noise=0.0)) == raw(draw_default)   # no extra noise
+    first, second = (stages.capture("draw", 1, 3, sensor_noise=1e-3) for _ in range(2))
+    assert raw(first) == raw(second) != raw(draw_default)
+    added = first.positions[0] - draw_default.positions[0]
+    assert 0.8e-3 < added.std() < 1.2e-3                                           # m, white, per axis
+    assert raw(stages.capture("draw", 1, 4, sensor_noise=1e-3)) != raw(first)
+
+
+@pytest.mark.parametrize("task, value, message", [
+    ("pour", -1, "sensor_noise (pour: encoder noise std) must be a number of rad in [0, 0.05], got -1"),
+    ("pour", 0.06, "sensor_noise (pour: encoder noise std) must be a number of rad in [0, 0.05], got 0.06"),
+    ("draw", 0.02, "sensor_noise (draw: tool-point position noise std) must be a number of m in [0, 0.01], "
+                   "got 0.02"),
+    ("draw", float("nan"), "must be a number of m in [0, 0.01], got nan"),
+    ("draw", "1mm", "must be a number of m in [0, 0.01], got '1mm'"),
+])
+def test_sensor_noise_out_of_bounds_is_refused(task, value, message):
+    from cli import stages
+
+    with pytest.raises(stages.StageError) as info:
+        stages.capture(task, 1, 0, sensor_noise=value)
+    assert message in str(info.value) and "\n" not in str(info.value)
+    with pytest.raises(stages.StageError, match="applies to simulated demonstrations only"):
+        stages.capture("draw", 1, source="lasa", sensor_noise=1e-3)
 
 
 def test_circle_payload_at_reduced_size(tmp_path):
