@@ -77,6 +77,31 @@ reference: clean mean of the six,  0.0563      (the spread between demos: about 
 start-shifted                                  a method that reproduces their mean)
 =================================  ==========  ==========================================
 
+Candidates for issue 11 measured the same way (same noise, all 26 shapes; "<mp100" = shapes on
+which the candidate beats mp_mean100; "spline" = ``make_smoothing_spline`` with its GCV lambda per
+demo and DOF, positions and both derivatives from the spline; "plug-in SG" = a Savitzky-Golay
+window per demo and DOF minimising the asymptotic MSE of the 2nd derivative, noise std from the
+high-pass residual, q'''' from a wide pilot; DTW = each demo warped, by a smoothed monotone DTW
+path, onto the medoid demo's timing or onto the mean timing; scratch code, not the library's):
+
+======================================  =====================  =====================  ==========
+candidate (GMMDMP, BIC K <= cap)        0 %: median  <mp100    1 %: median  <mp100    fit s [1]
+======================================  =====================  =====================  ==========
+savgol 11, cap 10 (old default)         0.0674       7         0.2498       0         0.8-1.5
+savgol 51, cap 10                       0.0575       6         0.0678       11        0.8-1.4
+spline GCV, cap 10                      0.0614       5         0.0603       18        0.9-1.6
+plug-in SG, cap 10                      0.0610       6         0.0650       14        0.7-1.3
+DTW to medoid + savgol 51, cap 10       0.0613       6         0.0752       9         0.7-0.9
+DTW mean timing + savgol 51, cap 10     0.0627       6         0.0693       10        0.7-0.9
+spline GCV, cap 20                      0.0582       12        0.0574       18        3.1-3.6
+savgol 51, cap 20                       0.0571       15        0.0630       15        2.9-3.0
+======================================  =====================  =====================  ==========
+
+With cap 10 the BIC choice is the cap for 52-85 % of the (fold, DOF) fits; with cap 20 for
+29-46 %; with cap 30 (6 shapes) for 8-21 %, at 5-10 s per fit and no gain over cap 20.
+[1] median seconds per ``GMMDMP.fit`` (2 DOF, 6 demos), range over runs and noise levels, on the
+busy machine above.
+
 The functions are importable (``run``, ``Candidate``) so that a scratch script can compare
 candidates that need code, e.g. another derivative estimator, by passing ``Candidate(prepare=...)``:
 a callable ``(times, positions, demoset_kwargs) -> DemoSet``.
