@@ -133,8 +133,10 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import scipy  # noqa: E402
+from _versions import package_version  # noqa: E402
 
 import dmp_pipeline  # noqa: E402
 from dmp_pipeline import GMMDMP, LWRDMP, DemoSet  # noqa: E402
@@ -460,14 +462,6 @@ def report(summary: dict, candidates: Sequence[Candidate], mp_samples: Sequence[
 
 
 # ----------------------------------------------------------------------------- environment
-def package_version(name: str) -> str:
-    try:
-        from importlib.metadata import version
-        return version(name)
-    except Exception:  # noqa: BLE001 - reporting only
-        return "not installed"
-
-
 def environment() -> dict:
     sources = sorted((REPO / "dmp_pipeline").glob("*.py"))
     digest = hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()[:16]

@@ -48,9 +48,11 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import scipy  # noqa: E402
 import sklearn  # noqa: E402
+from _versions import package_version  # noqa: E402
 from sklearn.exceptions import ConvergenceWarning  # noqa: E402
 from sklearn.mixture import GaussianMixture  # noqa: E402
 
@@ -137,14 +139,6 @@ def print_table(title: str, header: list[str], rows: list[list[str]]) -> None:
 
 def default_of(func, name: str):
     return inspect.signature(func).parameters[name].default
-
-
-def package_version(name: str) -> str:
-    try:
-        from importlib.metadata import version
-        return version(name)
-    except Exception:  # noqa: BLE001 - reporting only
-        return "not installed"
 
 
 def environment() -> dict:

@@ -53,10 +53,6 @@ RUN_FORMAT = "baxter-lfd/run"
 TRACKING_FORMAT = "baxter-lfd/tracking"
 TRACKING_VERSION = 1
 
-#: Time series kept in a tracking file (:data:`envs.evaluate.SERIES_KEYS`; see
-#: :meth:`envs.evaluate.TrackingResult.series` for units and shapes).
-SERIES_KEYS = ("t", "q", "q_ref", "error", "delta", "tau", "compensation", "w_g_column_norms",
-               "tool_pos", "scene_t", "body_pos", "body_quat")
 
 
 def to_jsonable(value: Any) -> Any:

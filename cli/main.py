@@ -591,14 +591,9 @@ def track(traj_path: Path | None, env_id: str, controller: str, payload: float |
         baxter-lfd track traj.npz --env BaxterPour-v0 -o metrics.json
         baxter-lfd track --env BaxterTrack-v0 --payload 0.94 --controller no-nn -o circle.json
     """
-    import envs as baxter_envs
-
     from . import artifacts, stages
 
-    env_id = env_id.removeprefix("envs:")
-    if env_id not in baxter_envs.ENVIRONMENTS:
-        raise BadInput(f"unknown environment {env_id!r} (Baxter environments: "
-                       f"{', '.join(baxter_envs.ENVIRONMENTS)})")
+    env_id = stages.check_env_id(env_id)
     trajectory = _load("trajectory", traj_path) if traj_path is not None else None
     options: dict[str, Any] = {}
     for text in env_options:

@@ -35,12 +35,14 @@ import io
 import math
 import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .errors import InvalidInputError
+from .validation import check_int
 
 __all__ = ["MAX_DEMO_SAMPLES", "ResampledWarning", "lasa_shape_names", "read_lasa", "read_recorder_csv"]
 
@@ -99,25 +101,15 @@ def read_recorder_csv(path: str | os.PathLike, columns: Sequence[str], *,
     """
     path = Path(path)
     columns = [str(c) for c in columns]
-    if max_samples is not None and (isinstance(max_samples, bool) or not isinstance(max_samples, int)
-                                    or max_samples < 2):
-        raise InvalidInputError(f"max_samples must be None or an integer >= 2, got {max_samples!r}")
+    if max_samples is not None:
+        max_samples = check_int("max_samples", max_samples, minimum=2)
     if path.is_dir():
         raise InvalidInputError(f"{path}: is a directory, expected a CSV file")
     if not path.is_file():
         raise InvalidInputError(f"{path}: no such file")
-    try:
-        with path.open(newline="", encoding="utf-8-sig") as handle:
-            reader = csv.reader(handle)
-            try:
-                header_row = next(reader, None)
-                header_lines = reader.line_num
-            except csv.Error as exc:
-                raise InvalidInputError(f"{path}, line {reader.line_num}: malformed CSV ({exc})") from None
-    except UnicodeDecodeError as exc:
-        raise InvalidInputError(f"{path}: not a text CSV file ({exc.reason} at byte {exc.start})") from None
-    except OSError as exc:
-        raise InvalidInputError(f"{path}: cannot read CSV ({exc.strerror or exc})") from None
+    with _csv_rows(path) as reader:
+        header_row = next(reader, None)
+        header_lines = reader.line_num
     if header_row is None:
         raise InvalidInputError(f"{path}: empty CSV file")
     header = [name.strip() for name in header_row]
@@ -163,6 +155,23 @@ def _read_fast(path: Path, header_lines: int, width: int, wanted: list[int]) -> 
     return data
 
 
+@contextlib.contextmanager
+def _csv_rows(path: Path) -> Iterator[Any]:
+    """A :func:`csv.reader` over ``path`` whose read errors become one-line
+    :class:`InvalidInputError` naming the file (and the line, for malformed CSV)."""
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as handle:
+            reader = csv.reader(handle)
+            try:
+                yield reader
+            except csv.Error as exc:
+                raise InvalidInputError(f"{path}, line {reader.line_num}: malformed CSV ({exc})") from None
+    except UnicodeDecodeError as exc:
+        raise InvalidInputError(f"{path}: not a text CSV file ({exc.reason} at byte {exc.start})") from None
+    except OSError as exc:
+        raise InvalidInputError(f"{path}: cannot read CSV ({exc.strerror or exc})") from None
+
+
 def _read_careful(path: Path, header: list[str], wanted: list[int]) -> np.ndarray:
     """The samples, parsed row by row with the :mod:`csv` module; raises the error that names
     the first bad line (or returns the samples if there is none)."""
@@ -171,36 +180,27 @@ def _read_careful(path: Path, header: list[str], wanted: list[int]) -> np.ndarra
     values = array.array("d")                       # the wanted columns, row after row
     lines: list[int] = []                           # the 1-based line number of each sample
     isfinite = math.isfinite
-    try:
-        with path.open(newline="", encoding="utf-8-sig") as handle:
-            reader = csv.reader(handle)
-            try:
-                next(reader)                                  # the header
-                for row in reader:
-                    line = reader.line_num
-                    if len(row) != width or not row[wanted[0]].strip():
-                        if not any(cell.strip() for cell in row):
-                            continue                          # a blank line
-                        if len(row) != width:
-                            raise InvalidInputError(f"{path}, line {line}: malformed CSV row ({len(row)} field"
-                                                    f"{'s' if len(row) != 1 else ''}, the header has {width})")
-                    for name, index in zip(names, wanted, strict=True):
-                        cell = row[index].strip()
-                        try:
-                            value = float(cell)
-                        except ValueError:
-                            raise InvalidInputError(f"{path}, line {line}: malformed CSV row ({name} = {cell!r} "
-                                                    "is not a number)") from None
-                        if not isfinite(value):
-                            raise InvalidInputError(f"{path}, line {line}: {name} is {cell!r} (NaN or inf)")
-                        values.append(value)
-                    lines.append(line)
-            except csv.Error as exc:
-                raise InvalidInputError(f"{path}, line {reader.line_num}: malformed CSV ({exc})") from None
-    except UnicodeDecodeError as exc:
-        raise InvalidInputError(f"{path}: not a text CSV file ({exc.reason} at byte {exc.start})") from None
-    except OSError as exc:
-        raise InvalidInputError(f"{path}: cannot read CSV ({exc.strerror or exc})") from None
+    with _csv_rows(path) as reader:
+        next(reader)                                  # the header
+        for row in reader:
+            line = reader.line_num
+            if len(row) != width or not row[wanted[0]].strip():
+                if not any(cell.strip() for cell in row):
+                    continue                          # a blank line
+                if len(row) != width:
+                    raise InvalidInputError(f"{path}, line {line}: malformed CSV row ({len(row)} field"
+                                            f"{'s' if len(row) != 1 else ''}, the header has {width})")
+            for name, index in zip(names, wanted, strict=True):
+                cell = row[index].strip()
+                try:
+                    value = float(cell)
+                except ValueError:
+                    raise InvalidInputError(f"{path}, line {line}: malformed CSV row ({name} = {cell!r} "
+                                            "is not a number)") from None
+                if not isfinite(value):
+                    raise InvalidInputError(f"{path}, line {line}: {name} is {cell!r} (NaN or inf)")
+                values.append(value)
+            lines.append(line)
     if not lines:
         raise InvalidInputError(f"{path}: the CSV has a header but no samples")
     data = np.frombuffer(values, dtype=float).reshape(len(lines), len(wanted)).copy()

@@ -73,10 +73,10 @@ def run_episode(env: gym.Env, controller: Any, *, seed: int | None = None,
     obs, _ = env.reset(seed=seed, options=dict(options) if options else None)
     dt = _control_dt(unwrapped)
     limit = getattr(unwrapped, "episode_steps", None) or (env.spec.max_episode_steps if env.spec else None)
-    n_steps = min(int(max_steps), int(limit)) if max_steps is not None and limit else (max_steps or limit)
-    if not n_steps or n_steps < 1:
+    bounds = [int(b) for b in (max_steps, limit) if b]
+    if not bounds or min(bounds) < 1:
         raise InvalidInputError("the episode length is unknown: pass max_steps")
-    n_steps = int(n_steps)
+    n_steps = min(bounds)
     if hasattr(controller, "reset"):
         controller.reset()
     adaptive = isinstance(controller, AdaptiveNeuralController) and controller.learning

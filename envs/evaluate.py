@@ -84,11 +84,6 @@ class TrackingResult:
             return type(result)(result.value, result.threshold, False, self.log.unstable or "unstable")
         return result
 
-    @property
-    def passed_stability(self) -> bool:
-        """False if the simulation became unstable (then nothing else should count as passed)."""
-        return self.metrics.stable
-
     def series(self) -> dict[str, np.ndarray]:
         """The recorded time series by :data:`SERIES_KEYS` (compensation and W_G norms are NaN
         for a controller without NN; body poses empty without scene recording)."""
