@@ -62,7 +62,7 @@ wall-clock seconds of ``GMMDMP.fit`` inside the workers (so with 2 jobs on 2 cor
 measured with both cores busy).
 
 Measured (2026-12-17, 2-core AMD EPYC shared with other jobs, load average ~3), with the library
-defaults of HEAD 94472c2 (``DemoSet(savgol_window=11)``, ``GMMDMP(max_components=10)``): the full
+defaults before issue 11, HEAD 94472c2 (``DemoSet(savgol_window=11)``, ``GMMDMP(max_components=10)``): the full
 run (one candidate) took 6.0 min wall with ``--jobs 2``; results are bit-identical with
 ``--jobs 1``. Medians over the 26 shapes:
 
@@ -101,6 +101,30 @@ With cap 10 the BIC choice is the cap for 52-85 % of the (fold, DOF) fits; with 
 29-46 %; with cap 30 (6 shapes) for 8-21 %, at 5-10 s per fit and no gain over cap 20.
 [1] median seconds per ``GMMDMP.fit`` (2 DOF, 6 demos), range over runs and noise levels, on the
 busy machine above.
+
+Second round (same protocol, all 26 shapes, library code; "auto" = the Savitzky-Golay window
+chosen per demo and DOF by modified GCV, ``dmp_pipeline.demos.gcv_savgol_window``; "floor" = never
+below 5 % of the demo's samples; "CV" = a window chosen by leave-one-demo-out cross-validation of
+the normalised accelerations against the other demos, scratch code, 8 shapes only):
+
+======================================  =====================  =====================  ==========  ============
+candidate                               0 %: median  <mp1000   1 %: median  <mp1000   fit s [2]   K at the cap
+======================================  =====================  =====================  ==========  ============
+auto (GCV alone), cap 20                0.0613       11        0.0617       26        2.4-3.1     37-57 %
+auto (GCV alone), cap 30, patience 3    0.0644       9         0.0612       26        2.8-3.6     1-7 %
+auto + floor, cap 30, patience 3 [3]    0.0575       15        0.0612       26        3.5-3.6     4-7 %
+auto + floor, cap 30, patience 6        0.0571       16        0.0613       26        5.2-5.6     24-27 %
+CV across demos, cap 20 (8 shapes)      0.0662 (savgol 51: 0.0510; mp1000: 0.0511)   0.0648 (0.0597)
+======================================  =====================  =====================  ==========  ============
+
+GCV alone picks the smallest window (5 samples) on every clean LASA demo, which keeps the
+handwriting's jitter in the forcing targets; the 5 % floor recovers what a fixed 51-sample window
+gave without noise and keeps GCV's choice under noise. Cross-validation across demos rewards
+blurring (the demos' timing differs), so it oversmooths. Patience 6 buys 0.4 % without noise for
+50 % more fit time and more choices at the cap. [2] median seconds per fit, range over noise
+levels, with the machine shared (load 2.5-3). [3] the library defaults since issue 11: 0 % noise
+ratio of medians 1.009 against mp_mean1000 (target <= 1: not met), 1 % noise 0.343 (met; 0.941
+against mp_mean100), better than one-demo LWR on 26/26 at both levels.
 
 The functions are importable (``run``, ``Candidate``) so that a scratch script can compare
 candidates that need code, e.g. another derivative estimator, by passing ``Candidate(prepare=...)``:
@@ -287,8 +311,11 @@ def mean_reference(train_t, train_q_clean, t_held: np.ndarray, q_held: np.ndarra
 
 
 def evaluate_shape(job: tuple) -> dict:
-    """All folds and methods of one (shape, noise level); runs in a worker."""
-    shape, times, positions, level, seed, candidates, mp_samples = job
+    """All folds and methods of one (shape, noise level); runs in a worker. ``job``: (shape, times,
+    positions, level, seed, candidates, mp_samples[, folds]); ``folds`` (the held-out demos' indices,
+    default all) lets a test run a few folds of the same protocol."""
+    shape, times, positions, level, seed, candidates, mp_samples, *rest = job
+    folds = rest[0] if rest and rest[0] is not None else range(len(positions))
     extent = shape_extent(positions)
     draws = noise_draws(shape, positions, seed)
     noisy = [q + level * extent * z for q, z in zip(positions, draws, strict=True)]
@@ -299,7 +326,7 @@ def evaluate_shape(job: tuple) -> dict:
            "lwr": {c.label: [] for c in candidates},
            "gmmdmp": {c.label: [] for c in candidates}, "fit_seconds": {c.label: [] for c in candidates},
            "n_components": {c.label: [] for c in candidates}, "max_components": {}}
-    for k in range(n):
+    for k in folds:
         train = [i for i in range(n) if i != k]
         train_t = [times[i] for i in train]
         train_q = [noisy[i] for i in train]

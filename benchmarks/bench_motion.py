@@ -66,7 +66,7 @@ from dmp_pipeline.synthetic import synthetic_demos  # noqa: E402
 N_DEMOS, N_DOF, N_SAMPLES, NOISE, DATA_SEED = 5, 7, 1000, 1e-3, 0
 MAX_K = 10
 LL_SLACK = 1e-3          # "ours >= sklearn - 1e-3" in mean log-likelihood per sample
-TARGET_GMM = 5.0         # ours at least 5x faster than scikit-learn
+TARGET_GMM = 20.0        # ours at least 20x faster than scikit-learn (issue 11; it was 5x)
 TARGET_ROLLOUT = 10.0    # ours at least 10x faster than movement_primitives
 ROLLOUT_SAMPLES = 1000
 FINE = 10                # fine-step references use a 10x smaller step
@@ -293,6 +293,14 @@ def bench_gmm(demos, u: np.ndarray, forcing: np.ndarray, *, dofs: list[int], rep
             fitted = GMMDMP(max_components=MAX_K).fit(demos)
         fit_times.append(timer.seconds)
         model = model or fitted
+    # end-to-end with the library's defaults (the derivative estimator and the BIC search of issue 11)
+    default_times, default_model = [], None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")                  # ModelSelectionWarning is reported below
+        for _ in range(fit_repeats):
+            with Timer() as timer:
+                default_model = GMMDMP().fit(demos)
+            default_times.append(timer.seconds)
 
     result = {
         "dofs": dofs, "n_samples": n, "k_values": k_values.tolist(), "repeats": len(totals["sklearn"]),
@@ -312,6 +320,10 @@ def bench_gmm(demos, u: np.ndarray, forcing: np.ndarray, *, dofs: list[int], rep
         "sklearn_total_iterations": int(sk_iters.sum()),
         "ll_check": check,
         "gmmdmp_fit": {**stats(fit_times), "n_components": model.n_components_.tolist()},
+        "gmmdmp_default_fit": {**stats(default_times), "n_components": default_model.n_components_.tolist(),
+                               "max_components": int(default_model.max_components),
+                               "bic_patience": default_model.bic_patience,
+                               "at_cap": default_model.bic_at_cap_.tolist()},
     }
     return result, model
 
@@ -343,6 +355,10 @@ def report_gmm(res: dict) -> None:
     g = res["gmmdmp_fit"]
     print(f"    GMMDMP(max_components={MAX_K}).fit(demos), 7 DOF end to end: {fmt_stat(g)} "
           f"over {len(g['times'])}; chosen K {g['n_components']}")
+    d = res["gmmdmp_default_fit"]
+    print(f"    GMMDMP() (defaults: max_components={d['max_components']}, bic_patience={d['bic_patience']}, "
+          f"smoothing auto), 7 DOF end to end: {fmt_stat(d)}; chosen K {d['n_components']}, "
+          f"at the cap {sum(d['at_cap'])}/{len(d['at_cap'])}")
 
 
 # ----------------------------------------------------------------------------- benchmark 2

@@ -43,6 +43,10 @@ except KeyboardInterrupt:                           # pragma: no cover - a 20 ms
     raise SystemExit(130) from None
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
+#: ``dmp_pipeline.models.DEFAULT_MAX_COMPONENTS`` and ``DEFAULT_BIC_PATIENCE``, repeated because this
+#: module imports only click at start-up (tests/test_cli.py checks that they agree).
+DEFAULT_MAX_COMPONENTS = 30
+DEFAULT_BIC_PATIENCE = 3
 
 
 #: Set to 1 (or pass ``--debug``) to print the traceback of an internal error.
@@ -451,37 +455,50 @@ def capture(task: str, n_demos: int, seed: int, output: Path, csv_files: tuple[P
               type=click.Path(dir_okay=False, path_type=Path), help="Model file to write.")
 @click.option("--method", default="gmm", show_default=True, type=click.Choice(["gmm", "lwr"]),
               help="Forcing-term model: GMM/GMR (the paper) or locally weighted regression.")
-@click.option("--max-components", default=10, show_default=True, type=click.IntRange(1, 50),
-              help="BIC chooses K in 1..this per DOF (gmm).")
+@click.option("--max-components", default=None, type=click.IntRange(1, 50),
+              help=f"BIC chooses K in 1..this per DOF (gmm) [default: {DEFAULT_MAX_COMPONENTS}].")
+@click.option("--bic-patience", default=None, type=click.IntRange(0, 50),
+              help=f"Stop a DOF's BIC sweep this many K after its best (gmm; 0: sweep every K) "
+                   f"[default: {DEFAULT_BIC_PATIENCE}].")
 @click.option("--n-components", default=0, show_default=True, type=click.IntRange(0, 50),
               help="Fix K instead of BIC (gmm; 0: BIC).")
 @click.option("--n-init", default=1, show_default=True, type=click.IntRange(1, 20),
               help="k-means++ restarts per K (gmm).")
 @click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Seed of the k-means++ starts.")
+@click.option("--smoothing", metavar="auto|spline|N", default=None,
+              help="Derivative estimator of the demonstrations: auto (a Savitzky-Golay window chosen "
+                   "by GCV per demonstration and DOF), spline (a GCV smoothing spline) or N (a fixed odd "
+                   "window of N samples). Default: the one stored in DEMOS (auto for new captures).")
 @common_options
-def fit(demos_path: Path, output: Path, method: str, max_components: int, n_components: int, n_init: int,
-        seed: int, quiet: bool, as_json: bool, rerun_path: Path | None, spawn: bool) -> None:
+def fit(demos_path: Path, output: Path, method: str, max_components: int | None, bic_patience: int | None,
+        n_components: int, n_init: int, seed: int, smoothing: str | None, quiet: bool, as_json: bool,
+        rerun_path: Path | None, spawn: bool) -> None:
     """Fit a GMM-DMP (or LWR-DMP) to the demonstrations in DEMOS and write the model.
 
-    Prints the number of Gaussians BIC chose per DOF and the fit error: the RMS distance
-    between each demonstration and the model's rollout from that demonstration's start to
-    its goal over its duration, averaged over the demonstrations.
+    Prints, per DOF, the number of Gaussians BIC chose, the smoothing chosen (window in
+    seconds and the noise it estimated, medians over the demonstrations) and the fit error:
+    the RMS distance between each demonstration and the model's rollout from that
+    demonstration's start to its goal over its duration, averaged over the demonstrations.
 
     Reads: DEMOS (from capture). Writes: OUTPUT (model.npz), --rerun.
 
     \b
-    Example: baxter-lfd fit demos.npz -o model.npz --max-components 10
+    Example: baxter-lfd fit demos.npz -o model.npz --smoothing auto
     """
     from . import stages
 
+    if smoothing is not None:
+        stages.parse_smoothing(smoothing)                # a bad value is refused before any work
     demos = _load("demos", demos_path)
     _check_paths([demos_path], [output, rerun_path])
     reporter = _reporter(quiet)
     reporter.stage(f"fit: {method} on {demos.n_demos} demonstrations x {demos.n_dof} DOF")
     with _recording(rerun_path, spawn, "fit", quiet) as recording:
         with reporter.progress("  DOFs") as update:
-            model, summary = stages.fit(demos, method, max_components=max_components, n_components=n_components,
-                                        n_init=n_init, seed=seed, progress=update)
+            patience = DEFAULT_BIC_PATIENCE if bic_patience is None else bic_patience
+            model, summary = stages.fit(demos, method, max_components=max_components or DEFAULT_MAX_COMPONENTS,
+                                        bic_patience=patience, n_components=n_components, n_init=n_init,
+                                        seed=seed, smoothing=smoothing, progress=update)
         model.save(output)
         recording.log_demos(demos)
         recording.log_model(model, demos)
@@ -489,10 +506,21 @@ def fit(demos_path: Path, output: Path, method: str, max_components: int, n_comp
     scale, unit = 1e3, "mm" if summary["units"] == "m" else "mrad"
     lines = [f"wrote {output}: {method} model of {demos.n_dof} DOF from {demos.n_demos} demonstration"
              f"{'s' if demos.n_demos != 1 else ''}",
-             f"{'DOF':<10}{'K':>4}{'fit error (' + unit + ')':>20}"]
+             f"smoothing: {summary['smoothing']['method']} (window and noise: medians over the demonstrations)",
+             f"{'DOF':<10}{'K':>4}{'window (s)':>12}{'noise (' + unit + ')':>14}{'fit error (' + unit + ')':>20}"]
+    smoothing_info = summary["smoothing"]
     for i, name in enumerate(summary["names"]):
         k = summary["n_components"][i] if summary["n_components"] else "-"
-        lines.append(f"{name:<10}{k!s:>4}{scale * summary['fit_error'][i]:>20.3f}")
+        if summary.get("bic_at_cap") and summary["bic_at_cap"][i]:
+            k = f"{k}*"
+        window = smoothing_info["window_s"][i] if i < len(smoothing_info["window_s"]) else None
+        noise = smoothing_info["noise_std"][i] if i < len(smoothing_info["noise_std"]) else None
+        window_text = "-" if not window else f"{window:.3f}"
+        noise_text = "-" if noise is None else f"{scale * noise:.4f}"
+        error = scale * summary["fit_error"][i]
+        lines.append(f"{name:<10}{k!s:>4}{window_text:>12}{noise_text:>14}{error:>20.3f}")
+    if summary.get("bic_at_cap") and any(summary["bic_at_cap"]):
+        lines.append(f"* BIC chose the cap --max-components {max_components or DEFAULT_MAX_COMPONENTS}: raise it")
     _emit(as_json, summary, "\n".join(lines))
 
 

@@ -275,6 +275,26 @@ def ink_strokes(ink: np.ndarray, z: float, gap: float = _INK_STROKE_GAP) -> list
 
 
 # ---------------------------------------------------------------------------------- the recording
+
+def _smoothing_lines(report: Any, keys: Sequence[str]) -> list[str]:
+    """Markdown lines: the derivative estimator and, per DOF, the median over the demonstrations
+    of its window (samples, s) and noise estimate (the model's ``smoothing_`` report)."""
+    if not report or str(report.get("method")) == "unknown":
+        return ["smoothing: unknown (a model file from before issue 11)"]
+    lines = [f"smoothing: **{report['method']}** (medians over the demonstrations)", "",
+             "| DOF | window (samples) | window (s) | noise std |", "|---|---|---|---|"]
+    window = np.asarray(report["window"], float)
+    window_s = np.asarray(report.get("window_s", np.full(window.shape, np.nan)), float)
+    window, window_s = (np.where(values > 0, values, np.nan) for values in (window, window_s))  # 0: spline
+    noise = np.asarray(report.get("noise_std", np.full(window.shape, np.nan)), float)
+    def median(values: np.ndarray, j: int) -> str:
+        column = values[:, j] if values.ndim == 2 and values.shape[1] > j else np.array([np.nan])
+        return "-" if np.all(np.isnan(column)) else f"{np.nanmedian(column):.4g}"
+
+    for j, key in enumerate(keys):
+        lines.append(f"| {key} | {median(window, j)} | {median(window_s, j)} | {median(noise, j)} |")
+    return lines
+
 class RunRecording:
     """One rerun recording of a command (see the module docstring for paths and timelines).
 
@@ -511,6 +531,7 @@ class RunRecording:
             lines += ["", f"phase coordinate: {model.phase_coordinate}"]
         else:
             lines.append(f"{getattr(model, 'n_basis', '?')} basis functions")
+        lines += ["", *_smoothing_lines(getattr(model, "smoothing_", None), keys)]
         return "\n".join(lines)
 
     # ------------------------------------------------------------------ trajectories

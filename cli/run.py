@@ -242,8 +242,10 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
         reporter.stage(f"fit: {fit['method']} on {demos.n_demos} demonstrations x {demos.n_dof} DOF")
         with reporter.progress("  DOFs") as update:
             model, summary = _in_stage(f"{where}fit", stages.fit, demos, fit["method"],
-                                       max_components=fit["max_components"], n_components=fit["n_components"],
-                                       n_init=fit["n_init"], n_basis=fit["n_basis"], seed=seed, progress=update)
+                                       max_components=fit["max_components"], bic_patience=fit["bic_patience"],
+                                       n_components=fit["n_components"],
+                                       n_init=fit["n_init"], n_basis=fit["n_basis"], seed=seed,
+                                       smoothing=fit["smoothing"], progress=update)
         model.save(directory / artifacts.MODEL)
         manifest.add("model", None, artifacts.MODEL)
         recording.log_model(model, demos)
@@ -340,6 +342,10 @@ def format_summary(metrics: Mapping[str, Any]) -> str:
         components = f", K per DOF {fit['n_components']}" if fit.get("n_components") else ""
         lines.append(f"fit: {fit['method']}{components}, fit error "
                      f"{', '.join(f'{1e3 * e:.3g}' for e in fit['fit_error'])} {unit}")
+        if fit.get("smoothing"):
+            windows = [w for w in fit["smoothing"]["window_s"] if w]
+            span = f", windows {min(windows):.3g}-{max(windows):.3g} s" if windows else ""
+            lines.append(f"smoothing: {fit['smoothing']['method']}{span}")
     for check in metrics["checks"]:
         note = f" ({check['note']})" if check.get("note") else ""
         lines.append(f"check {check['case']}.{check['check']}: {check['value']:.4g} vs {check['threshold']:.4g} "

@@ -27,10 +27,13 @@ Schema (every table and key; defaults in brackets)::
 
     [fit]
     method = "gmm"                 # "gmm" | "lwr" ["gmm"]
-    max_components = 10            # int 1..50 [10]: BIC sweep K = 1..max (gmm)
+    max_components = 30            # int 1..50 [30]: BIC sweep K = 1..max (gmm)
+    bic_patience = 3               # int 0..50 [3]: stop the sweep this many K after BIC's best (0: every K)
     n_components = 0               # int 0..50 [0]: > 0 fixes K instead of BIC (gmm)
     n_init = 1                     # int 1..20 [1]: k-means++ restarts (gmm)
     n_basis = 50                   # int 2..500 [50] (lwr)
+    smoothing = "auto"             # "auto" | "spline" | odd int >= 5 [the demonstrations' own: "auto"
+                                   # for simulated and LASA captures]: derivative estimator
 
     [[retarget]]                   # zero or more retargeted motions, each a trajectory named "retarget-<name>"
     name = "other-cup"             # str, required, [a-z0-9_-]+
@@ -75,6 +78,7 @@ from pathlib import Path
 from typing import Any
 
 from dmp_pipeline.errors import InvalidInputError
+from dmp_pipeline.models import DEFAULT_BIC_PATIENCE, DEFAULT_MAX_COMPONENTS
 from dmp_pipeline.validation import MAX_DURATION, is_int, is_number
 
 from .stages import MIN_DURATION
@@ -93,7 +97,7 @@ _NAME = re.compile(r"^[a-z0-9][a-z0-9_-]*$")
 
 _TOP = ("name", "description", "task", "seed", "capture", "fit", "retarget", "cases")
 _CAPTURE = ("source", "n_demos", "files", "arm", "shape", "sensor_noise")
-_FIT = ("method", "max_components", "n_components", "n_init", "n_basis")
+_FIT = ("method", "max_components", "bic_patience", "n_components", "n_init", "n_basis", "smoothing")
 _RETARGET = ("name", "goal", "goal_xyz", "goal_cup", "start", "duration")
 _CASE = ("name", "trajectory", "env", "controller", "payload", "duration", "env_options", "expect")
 _EXPECT = ("poured_min", "within_band", "ink_error_below_demos", "smoother_than_demos")
@@ -219,10 +223,28 @@ def _capture(check: _Checker, raw: object, base: Path | None, task: str) -> dict
 def _fit(check: _Checker, raw: object) -> dict[str, Any]:
     table = check.table("fit", raw, _FIT)
     return {"method": check.string("fit.method", table.get("method", "gmm"), METHODS),
-            "max_components": check.integer("fit.max_components", table.get("max_components", 10), 1, 50),
+            "max_components": check.integer("fit.max_components",
+                                            table.get("max_components", DEFAULT_MAX_COMPONENTS), 1, 50),
+            "bic_patience": check.integer("fit.bic_patience", table.get("bic_patience", DEFAULT_BIC_PATIENCE),
+                                          0, 50),
             "n_components": check.integer("fit.n_components", table.get("n_components", 0), 0, 50),
             "n_init": check.integer("fit.n_init", table.get("n_init", 1), 1, 20),
-            "n_basis": check.integer("fit.n_basis", table.get("n_basis", 50), 2, 500)}
+            "n_basis": check.integer("fit.n_basis", table.get("n_basis", 50), 2, 500),
+            "smoothing": _smoothing(check, table.get("smoothing"))}
+
+
+def _smoothing(check: _Checker, value: object) -> int | str | None:
+    """``fit.smoothing``: None (the demonstrations' own estimator), ``"auto"``, ``"spline"`` or an
+    odd window (``stages.parse_smoothing`` checks it; errors name the key)."""
+    if value is None:
+        return None
+    from .stages import parse_smoothing
+
+    try:
+        window = parse_smoothing(value)
+    except InvalidInputError as exc:
+        check.fail("fit.smoothing", str(exc))
+    return "spline" if window is None else window
 
 
 def _retarget(check: _Checker, index: int, raw: object, task: str, n_model: int) -> dict[str, Any]:

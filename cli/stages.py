@@ -26,7 +26,7 @@ import numpy as np
 
 from dmp_pipeline import GMMDMP, LWRDMP, DemoSet, Trajectory
 from dmp_pipeline.errors import InvalidInputError
-from dmp_pipeline.models import DMPModel
+from dmp_pipeline.models import DEFAULT_BIC_PATIENCE, DEFAULT_MAX_COMPONENTS, DMPModel
 from dmp_pipeline.validation import MAX_DURATION as MAX_DURATION
 from dmp_pipeline.validation import check_duration, check_int, check_number, check_vector
 
@@ -150,12 +150,14 @@ def _lasa(shape: str, n_demos: int | None) -> DemoSet:
 
 
 # ----------------------------------------------------------------------------- fit
-def make_model(method: str = "gmm", *, max_components: int = 10, n_components: int = 0, n_init: int = 1,
-               n_basis: int = 50, seed: int = 0) -> DMPModel:
-    """An unfitted GMM-DMP (``n_components`` 0: BIC over 1..``max_components``) or LWR-DMP."""
+def make_model(method: str = "gmm", *, max_components: int = DEFAULT_MAX_COMPONENTS, n_components: int = 0,
+               n_init: int = 1, n_basis: int = 50, seed: int = 0,
+               bic_patience: int | None = DEFAULT_BIC_PATIENCE) -> DMPModel:
+    """An unfitted GMM-DMP (``n_components`` 0: BIC over 1..``max_components``, stopping
+    ``bic_patience`` K after its best; 0 or None: every K) or LWR-DMP."""
     if method == "gmm":
         return GMMDMP(max_components=max_components, n_components=n_components or None, n_init=n_init,
-                      random_state=seed)
+                      random_state=seed, bic_patience=bic_patience or None)
     if method == "lwr":
         return LWRDMP(n_basis=n_basis)
     raise StageError(f"method must be gmm or lwr, got {method!r}")
@@ -166,6 +168,35 @@ def make_model(method: str = "gmm", *, max_components: int = 10, n_components: i
 #: DMP is time-scaled, so its accuracy depends on steps per motion, not on the step in s); a
 #: 2,000 s recording at 1 ms took 38 s and 3.3 GB, at 20,000 steps 0.5 s and 40 MB.
 REPRODUCTION_STEPS = 20_000
+
+
+#: What ``--smoothing`` / ``fit.smoothing`` accept (``parse_smoothing``).
+SMOOTHING_HELP = "auto (a Savitzky-Golay window chosen by GCV), spline (a GCV smoothing spline) or an odd window"
+
+
+def parse_smoothing(value: object) -> int | str | None:
+    """The ``savgol_window`` of :class:`~dmp_pipeline.DemoSet` for a smoothing setting:
+    ``"auto"`` -> ``"auto"``, ``"spline"`` -> None, an odd int >= 5 (or its digits) -> that int."""
+    if isinstance(value, str) and value.strip().lower() in ("auto", "spline"):
+        return "auto" if value.strip().lower() == "auto" else None
+    if isinstance(value, str) and value.strip().isdigit():
+        value = int(value.strip())
+    if isinstance(value, bool) or not isinstance(value, int) or value < 5 or value % 2 == 0:
+        raise StageError(f"smoothing must be {SMOOTHING_HELP} of at least 5 samples, got {value!r}")
+    return value
+
+
+def smoothing_summary(report: dict[str, Any]) -> dict[str, Any]:
+    """Per DOF, the median over the demonstrations of what the derivative estimator chose:
+    ``window`` (samples), ``window_s`` (s) and ``noise_std`` (rad or m; None where unknown)."""
+    def medians(key: str) -> list[float | None]:
+        values = np.asarray(report.get(key, np.zeros((0, 0))), float)
+        if values.ndim != 2 or values.shape[0] == 0:
+            return []
+        return [None if np.all(np.isnan(column)) else float(np.nanmedian(column)) for column in values.T]
+
+    return {"method": str(report["method"]), "window": medians("window"), "window_s": medians("window_s"),
+            "noise_std": medians("noise_std")}
 
 
 def reproduction_errors(model: DMPModel, demos: DemoSet) -> np.ndarray:
@@ -182,20 +213,27 @@ def reproduction_errors(model: DMPModel, demos: DemoSet) -> np.ndarray:
     return np.mean(errors, axis=0)
 
 
-def fit(demos: DemoSet, method: str = "gmm", *, max_components: int = 10, n_components: int = 0,
-        n_init: int = 1, n_basis: int = 50, seed: int = 0,
+def fit(demos: DemoSet, method: str = "gmm", *, max_components: int = DEFAULT_MAX_COMPONENTS,
+        n_components: int = 0, n_init: int = 1, n_basis: int = 50, seed: int = 0, smoothing: object = None,
+        bic_patience: int | None = DEFAULT_BIC_PATIENCE,
         progress: Callable[[int, int], None] | None = None) -> tuple[DMPModel, dict[str, Any]]:
     """Fit a motion model to ``demos``; returns it and a summary: ``names``, ``n_components``
-    per DOF (gmm; BIC's choice), ``fit_error`` per DOF (:func:`reproduction_errors`),
-    ``units`` and the hyper-parameters."""
+    per DOF (gmm; BIC's choice), ``bic_at_cap`` per DOF, ``fit_error`` per DOF
+    (:func:`reproduction_errors`), ``smoothing`` (:func:`smoothing_summary`), ``units`` and the
+    hyper-parameters. ``smoothing`` (:func:`parse_smoothing`; None: the demonstrations' own
+    estimator) replaces the derivative estimator before the fit."""
+    if smoothing is not None:
+        demos = demos.with_smoothing(parse_smoothing(smoothing))
     model = make_model(method, max_components=max_components, n_components=n_components, n_init=n_init,
-                       n_basis=n_basis, seed=seed).fit(demos, progress=progress)
+                       n_basis=n_basis, seed=seed, bic_patience=bic_patience).fit(demos, progress=progress)
     task = demos.space == "task"
     summary: dict[str, Any] = {
         "method": method, "names": list(demos.names), "units": "m" if task else "rad",
         "space": demos.space, "n_demos": demos.n_demos,
         "n_components": ([int(k) for k in np.atleast_1d(model.n_components_)] if method == "gmm" else None),
+        "bic_at_cap": ([bool(b) for b in np.atleast_1d(model.bic_at_cap_)] if method == "gmm" else None),
         "fit_error": reproduction_errors(model, demos).tolist(),
+        "smoothing": smoothing_summary(model.smoothing_),
         "params": {k: v for k, v in model.get_params().items() if isinstance(v, (int, float, str, type(None)))},
     }
     return model, summary

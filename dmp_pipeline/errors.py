@@ -25,3 +25,8 @@ class ConvergenceWarning(UserWarning):
 
 class ModelSelectionWarning(UserWarning):
     """BIC chose the largest number of components it was allowed: the cap, not BIC, chose it."""
+
+
+class DemonstrationWarning(UserWarning):
+    """The demonstrations disagree (opposite directions of a DOF, very different durations):
+    the model averages them at equal phase, which may not be the skill the user meant."""

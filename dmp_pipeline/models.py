@@ -54,9 +54,11 @@ key                dtype / shape            meaning
 ``goal``           float64 (n_dof,)         mean demonstrated goal (rad or m)
 ``duration``       float64 ()               mean demonstrated duration (s)
 ``unit_scaling``   bool (n_dof,)            DOFs under the unit-scaling rule
-``smoothing_*``    method str, residual_rms how the demos' derivatives were estimated
-                   and lam (n_demos, n_dof), (:meth:`dmp_pipeline.DemoSet.smoothing_report`;
-                   window int ()            optional: older files report ``"unknown"``)
+``smoothing_*``    method str; window,      how the demos' derivatives were estimated
+                   window_s, noise_std,     (:meth:`dmp_pipeline.DemoSet.smoothing_report`;
+                   residual_rms, lam        optional: older files report ``"unknown"``; a
+                   (n_demos, n_dof)         scalar window is broadcast, a missing window_s
+                                            or noise_std reads as NaN)
 GMMDMP             see :meth:`GMMDMP._learned_arrays`: ``n_components`` int (n_dof,),
                    ``weights`` (n_dof, K_max), ``means`` (n_dof, K_max, 2), ``covariances``
                    (n_dof, K_max, 2, 2) (beyond a DOF's K: weight 0, identity covariance),
@@ -81,7 +83,7 @@ import numpy as np
 
 from .demos import DemoSet
 from .dmp import DMPParameters, forcing_targets, integrate, phase
-from .errors import InvalidInputError, ModelSelectionWarning, NotFittedError
+from .errors import DemonstrationWarning, InvalidInputError, ModelSelectionWarning, NotFittedError
 from .gmm import bic_score, fit_gmm, fit_gmm_bic
 from .gmr import gmr_batch, gmr_mean_batch
 from .npz_format import load_npz_checked, require_keys, save_npz_atomic
@@ -181,6 +183,8 @@ class DMPModel:
         self.goal_ = demos.goals.mean(axis=0)
         self.duration_ = float(demos.durations.mean())
         self.smoothing_ = demos.smoothing_report()
+        for message in demos.disagreements(self.amplitude_threshold):
+            warnings.warn(message, DemonstrationWarning, stacklevel=2)
         self._fit_forcing(self.phase_data_, self.forcing_data_, progress)
         return self
 
@@ -272,7 +276,9 @@ class DMPModel:
             "smoothing_method": np.array(str(self.smoothing_["method"])),
             "smoothing_residual_rms": np.asarray(self.smoothing_["residual_rms"], float),
             "smoothing_lam": np.asarray(self.smoothing_["lam"], float),
-            "smoothing_window": np.array(int(self.smoothing_["window"])),
+            "smoothing_window": np.asarray(self.smoothing_["window"], np.int64),
+            "smoothing_window_s": np.asarray(self.smoothing_["window_s"], float),
+            "smoothing_noise_std": np.asarray(self.smoothing_["noise_std"], float),
         }
         arrays.update(self._learned_arrays())
         save_npz_atomic(path, MODEL_FORMAT, MODEL_VERSION, arrays)
@@ -306,13 +312,7 @@ class DMPModel:
             model.goal_ = np.asarray(arrays["goal"], float)
             model.duration_ = check_duration("duration", float(arrays["duration"]))
             model.unit_scaling_ = np.asarray(arrays["unit_scaling"], bool)
-            model.smoothing_ = ({"method": str(arrays["smoothing_method"]),
-                                 "residual_rms": np.asarray(arrays["smoothing_residual_rms"], float),
-                                 "lam": np.asarray(arrays["smoothing_lam"], float),
-                                 "window": int(arrays["smoothing_window"])}
-                                if "smoothing_method" in arrays else
-                                {"method": "unknown", "residual_rms": np.zeros((0, model.n_dof_)),
-                                 "lam": np.zeros((0, model.n_dof_)), "window": 0})
+            model.smoothing_ = _smoothing_from_arrays(arrays, model.n_dof_)
             for name in ("start_", "goal_", "unit_scaling_"):
                 if getattr(model, name).shape != (model.n_dof_,):
                     raise InvalidInputError(f"field {name[:-1]!r} has the wrong shape")
@@ -324,6 +324,33 @@ class DMPModel:
         except (TypeError, ValueError, KeyError, json.JSONDecodeError) as exc:
             raise InvalidInputError(f"{path}: corrupted model file ({exc})") from None
         return model
+
+
+def _smoothing_from_arrays(arrays: dict, n_dof: int) -> dict:
+    """The ``smoothing_`` report of a model file (see the schema: older files lack some keys)."""
+    if "smoothing_method" not in arrays:
+        empty = np.zeros((0, n_dof))
+        return {"method": "unknown", "residual_rms": empty, "lam": empty.copy(),
+                "window": np.zeros((0, n_dof), np.int64), "window_s": empty.copy(), "noise_std": empty.copy()}
+    residual = np.asarray(arrays["smoothing_residual_rms"], float)
+    if residual.ndim != 2 or residual.shape[1] != n_dof:
+        raise ValueError(f"smoothing_residual_rms has shape {residual.shape}, expected (n_demos, {n_dof})")
+    missing = np.full(residual.shape, np.nan)
+    window = np.broadcast_to(np.asarray(arrays["smoothing_window"], np.int64), residual.shape).copy()
+    report = {"method": str(arrays["smoothing_method"]), "residual_rms": residual,
+              "lam": np.asarray(arrays["smoothing_lam"], float), "window": window,
+              "window_s": np.asarray(arrays.get("smoothing_window_s", missing), float),
+              "noise_std": np.asarray(arrays.get("smoothing_noise_std", missing), float)}
+    for key in ("lam", "window_s", "noise_std"):
+        if report[key].shape != residual.shape:
+            raise ValueError(f"smoothing_{key} has shape {report[key].shape}, expected {residual.shape}")
+    return report
+
+
+#: GMMDMP's default BIC search (issue 11): K = 1, 2, ... up to this cap ...
+DEFAULT_MAX_COMPONENTS = 30
+#: ... stopping a DOF's sweep once this many consecutive K after BIC's best were all worse.
+DEFAULT_BIC_PATIENCE = 3
 
 
 class GMMDMP(DMPModel):
@@ -379,7 +406,8 @@ class GMMDMP(DMPModel):
     phase_data_ (N,), forcing_data_ (N, n_dof), demo_index_ (N,) : the training data of eq. (5).
     """
 
-    def __init__(self, max_components: int = 10, *, bic_patience: int | None = None,
+    def __init__(self, max_components: int = DEFAULT_MAX_COMPONENTS, *,
+                 bic_patience: int | None = DEFAULT_BIC_PATIENCE,
                  n_components: int | None = None,
                  phase_coordinate: str = "log", reg_covar: float = 1e-6, tol: float = 1e-4,
                  max_iter: int = 500, n_init: int = 1, random_state: int = 0, l1: float = 25.0, l2: float = 10.0,

@@ -31,8 +31,10 @@ Why these magnitudes: the GMM-DMP forcing targets (eq. 5) are second derivatives
 the phase, so fast irregularities (a 0.8-3 Hz wobble of 2 mm, or 0.2 mm of white noise from the
 encoders) dominate them and the reproduction comes out worse than the demonstrations. With
 the defaults, the mean ink error of five demonstrations is about 2 mm, and a GMM-DMP
-(``GMMDMP(max_components=10)``) reproduction is closer to the target in 22 of 24 seeds
-(median ratio 0.4); its jerk is 4 orders of magnitude lower (the tremor dominates the demos').
+reproduction (``GMMDMP()`` with its defaults since issue 11, rolled out without the robot) is
+closer to the target in 23 of 24 seeds (median ratio 0.18; seed 10: 2.8 against 1.9 mm); with the
+old defaults (an 11-sample window, K <= 10) it was 22 of 24, median 0.4. Its jerk is 4 orders of
+magnitude lower (the tremor dominates the demos').
 
 :func:`lasa_draw_demonstrations` places the LASA "Sine" handwriting demonstrations on the
 paper as task-space (tool-point) demonstrations. :func:`task_to_joint_reference` turns a
@@ -309,10 +311,12 @@ def draw_demonstrations(n: int = 5, seed: int | np.random.Generator = 0, *,
       (the true kinematics, like an external tracker);
     * ``"encoders"``: the forward kinematics of the recorded (noisy) joint angles, as the
       robot's endpoint state would report it. The 2e-4 rad encoder noise becomes about
-      0.2 mm of white noise per axis, whose Savitzky-Golay second derivatives dominate the
-      DMP forcing targets: GMM-DMP reproductions of these demos are worse than the demos
-      themselves in most seeds (measured: mean 3.0 mm against 1.6 mm), unless the demos'
-      ``savgol_window`` is widened to about 0.5 s.
+      0.2 mm of white noise per axis, whose second derivatives through a fixed 11-sample
+      Savitzky-Golay window dominated the DMP forcing targets (measured before issue 11:
+      reproductions worse than the demos in most seeds, mean 3.0 mm against 1.6 mm). The
+      default GCV window (:class:`~dmp_pipeline.DemoSet`) widens itself for such noise and
+      estimates it (0.19-0.20 mm): over seeds 0-4 the reproductions' ink error is 0.46 mm
+      against the demos' 1.95 mm (rolled out without the robot).
 
     Seeded: the same ``seed`` gives the same demonstrations. See :func:`record_drawings`
     for the ink, the plans and both tool paths.

@@ -14,7 +14,7 @@ import pytest
 from click.testing import CliRunner
 
 from cli.main import cli, parse_env_option
-from dmp_pipeline import DemoSet, Trajectory
+from dmp_pipeline import GMMDMP, DemoSet, Trajectory
 from dmp_pipeline.models import DMPModel
 
 COMMANDS = ("envs", "capture", "fit", "retarget", "track", "run", "report")
@@ -97,7 +97,15 @@ def test_fit_reports_k_per_dof_and_the_fit_error(pour_files):
     model = DMPModel.load(pour_files["root"] / "model.npz")
     assert fitted["n_components"] == [int(k) for k in model.n_components_]
     assert all(1 <= k <= 6 for k in fitted["n_components"])
-    assert len(fitted["fit_error"]) == 7 and all(0 < e < 0.1 for e in fitted["fit_error"])
+    # the fit error, the RMS distance of each demo from the model's rollout to its start and goal,
+    # is below 10 % of the joint's range over the demos, or 10 mrad for a joint that barely moves
+    # (two demos, K <= 6: a rough model)
+    demos = DemoSet.load(pour_files["root"] / "demos.npz")
+    stacked = np.concatenate(demos.positions)
+    ranges = stacked.max(axis=0) - stacked.min(axis=0)
+    assert len(fitted["fit_error"]) == 7
+    bounds = np.maximum(0.1 * ranges, 0.01)
+    assert all(0 < e < b for e, b in zip(fitted["fit_error"], bounds, strict=True)), (fitted["fit_error"], ranges)
 
 
 def test_fit_text_output_is_a_table(pour_files, tmp_path):
@@ -403,3 +411,42 @@ def test_capture_sensor_noise_reaches_the_demonstrations(tmp_path):
     expected = stages.capture("draw", 1, 2, sensor_noise=1e-3)
     assert written.positions[0].tobytes() == expected.positions[0].tobytes()
     assert written.positions[0].tobytes() != stages.capture("draw", 1, 2).positions[0].tobytes()
+
+
+def test_fit_reports_the_smoothing_it_chose_and_can_fix_it(pour_files, tmp_path):
+    """Issue 11: the fit summary (--json and text) names the derivative estimator, its window in
+    seconds and the noise it estimated per DOF; --smoothing replaces it; a bad value exits 2."""
+    smoothing = pour_files["fit"]["smoothing"]
+    assert smoothing["method"] == "savgol-gcv"
+    assert len(smoothing["window_s"]) == 7 and all(0 < w < 10 for w in smoothing["window_s"])
+    # the simulated pour's encoders have 2e-4 rad of white noise (envs.demos_pour)
+    assert all(1.5e-4 < n < 2.5e-4 for n in smoothing["noise_std"])
+    assert pour_files["fit"]["bic_at_cap"] == [k == 6 for k in pour_files["fit"]["n_components"]]
+    result = invoke("fit", str(pour_files["root"] / "demos.npz"), "-o", str(tmp_path / "m.npz"),
+                    "--smoothing", "21", "--json", "-q")
+    assert result.exit_code == 0, result.output
+    fixed = json.loads(result.stdout)["smoothing"]
+    assert fixed["method"] == "savgol" and fixed["window"] == [21.0] * 7
+    assert DMPModel.load(tmp_path / "m.npz").smoothing_["method"] == "savgol"
+    result = invoke("fit", str(pour_files["root"] / "demos.npz"), "-o", str(tmp_path / "s.npz"),
+                    "--smoothing", "spline", "--json", "-q", "--max-components", "2")
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["smoothing"]["method"] == "spline-gcv"
+    text = invoke("fit", str(pour_files["root"] / "demos.npz"), "-o", str(tmp_path / "t.npz"), "-q")
+    assert "smoothing: savgol-gcv" in text.stdout and "window (s)" in text.stdout
+    for bad in ("4", "12", "gcv", "-3"):
+        result = invoke("fit", str(pour_files["root"] / "demos.npz"), "-o", str(tmp_path / "b.npz"),
+                        "--smoothing", bad)
+        assert result.exit_code == 2 and "smoothing must be auto" in result.stderr, result.output
+        assert "Traceback" not in result.output and not (tmp_path / "b.npz").exists()
+
+
+def test_the_command_line_defaults_are_the_librarys():
+    """cli.main repeats the BIC defaults (it imports only click at start-up): they must agree."""
+    from cli import main
+    from dmp_pipeline import models
+
+    assert (main.DEFAULT_MAX_COMPONENTS, main.DEFAULT_BIC_PATIENCE) == (models.DEFAULT_MAX_COMPONENTS,
+                                                                        models.DEFAULT_BIC_PATIENCE)
+    assert GMMDMP().max_components == models.DEFAULT_MAX_COMPONENTS
+    assert GMMDMP().bic_patience == models.DEFAULT_BIC_PATIENCE

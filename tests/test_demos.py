@@ -336,11 +336,87 @@ def test_nearly_uniform_times_are_not_resampled():
     np.testing.assert_array_equal(kin.t, t - t[0])
 
 
-# ------------------------------------------------------------------ the default: GCV smoothing spline
-@pytest.mark.parametrize(("noise", "rate"), [(1e-3, 100.0), (1e-2, 100.0), (1e-3, 1000.0)])
+# ------------------------------------------------------------------ the default: a GCV Savitzky-Golay window
+def test_savgol_hat_trace_equals_the_trace_of_the_explicit_hat_matrix():
+    """The closed-form trace (leverages of the polynomial fit) against the filter applied to
+    every unit vector, for windows from the smallest to the whole demo and orders 2-4."""
+    from scipy.signal import savgol_filter
+
+    from dmp_pipeline.demos import savgol_hat_trace
+
+    n = 41
+    for order in (2, 3, 4):
+        for window in (order + 1 + (order + 1) % 2 * 0 + (order % 2 == 0), 9, 21, 41):
+            if window <= order or window % 2 == 0:
+                continue
+            hat = np.column_stack([savgol_filter(np.eye(n)[:, i], window, order, mode="interp") for i in range(n)])
+            assert savgol_hat_trace(n, window, order) == pytest.approx(np.trace(hat), rel=1e-10)
+
+
+@pytest.mark.parametrize(("noise", "rate"), [(1e-4, 100.0), (1e-3, 100.0), (1e-2, 100.0), (1e-3, 1000.0)])
 def test_default_smoothing_is_chosen_from_the_data(noise, rate):
-    """A sine with known white noise: the GCV spline's residual estimates the noise level, and its
-    derivatives beat every fixed Savitzky-Golay window we used to ship (11 samples) at any rate."""
+    """Sines with known white noise at two sampling rates, 10 noise seeds: the default (a
+    Savitzky-Golay window chosen by modified GCV) estimates the noise level within 15 %, and its
+    accelerations (which drive the forcing targets of eq. 5) are at the median within 1.3x of
+    the best fixed window's (an oracle that knows the true acceleration), and within 2x for at
+    least 9 of the 10 seeds (GCV now and then undersmooths a short noisy demo: for 201 samples
+    at 1 % noise one seed in 20 gets 3.9x); they beat the 11-sample window we used to ship at
+    the median, and its velocities too."""
+    from scipy.signal import savgol_filter
+
+    dt = 1.0 / rate
+    ratios, noise_estimates, versus_old, velocity_old = [], [], [], []
+    for seed in range(10):
+        t, q, velocity, acceleration = noisy_sine(noise, seed=seed, dt=dt)
+        demos = DemoSet([t], [q], min_window_fraction=0.0)      # GCV alone (the floor: the next test)
+        report = demos.smoothing_report()
+        assert report["method"] == "savgol-gcv" and report["window"].shape == (1, 1)
+        assert report["window_s"][0, 0] == pytest.approx(report["window"][0, 0] * dt)
+        noise_estimates.append(report["noise_std"][0, 0] / noise)
+        (kin,) = demos.kinematics()
+        inner = slice(len(t) // 20, -len(t) // 20)                                # boundaries apart
+        error = rms((kin.qdd[:, 0] - acceleration)[inner])
+        oracle = min(rms((savgol_filter(q, w, 3, deriv=2, delta=dt) - acceleration)[inner])
+                     for w in np.unique(np.geomspace(5, len(t) // 2, 80).astype(int) // 2 * 2 + 1))
+        ratios.append(error / oracle)
+        (fixed,) = DemoSet.from_arrays([q], dt=dt, savgol_window=11).kinematics()
+        versus_old.append(error / rms((fixed.qdd[:, 0] - acceleration)[inner]))
+        velocity_old.append(rms((kin.qd[:, 0] - velocity)[inner]) / rms((fixed.qd[:, 0] - velocity)[inner]))
+        assert 0 < rms(kin.q[:, 0] - q) < 1.2 * noise                           # positions smoothed
+    assert 0.85 < min(noise_estimates) and max(noise_estimates) < 1.15
+    assert np.median(ratios) < 1.3 and sorted(ratios)[-2] < 2.0
+    assert np.median(versus_old) < 1.0 and np.median(velocity_old) < 1.0
+
+
+def test_more_noise_gets_a_wider_window_and_clean_data_the_floor():
+    """GCV alone (min_window_fraction=0) gives clean data the narrowest window and widens it with
+    the noise; the default floor, 5 % of the samples (11 of 201), is the least any demo gets."""
+    def window(noise: float, **kwargs) -> int:
+        demos = DemoSet([noisy_sine(noise, dt=0.01)[0]], [noisy_sine(noise, dt=0.01)[1]], **kwargs)
+        return int(demos.smoothing_report()["window"][0, 0])
+
+    alone = [window(noise, min_window_fraction=0.0) for noise in (0.0, 1e-4, 1e-3, 1e-2)]
+    assert alone[0] == 5 and alone == sorted(alone) and alone[-1] > alone[1]
+    floored = [window(noise) for noise in (0.0, 1e-4, 1e-3, 1e-2)]
+    assert floored == [max(11, w) for w in alone]
+    assert window(0.0, min_window_fraction=0.2) == 41
+    with pytest.raises(InvalidInputError, match="min_window_fraction"):
+        DemoSet([np.arange(10.0)], [np.arange(10.0)], min_window_fraction=1.5)
+
+
+def test_windows_are_chosen_per_demo_and_dof():
+    t, clean, _, _ = noisy_sine(0.0)
+    _, noisy, _, _ = noisy_sine(1e-2, seed=1)
+    report = DemoSet([t, t], [np.column_stack([clean, noisy]), np.column_stack([noisy, clean])],
+                     min_window_fraction=0.0).smoothing_report()
+    assert report["window"].shape == (2, 2)
+    assert report["window"][0, 0] < report["window"][0, 1] and report["window"][1, 1] < report["window"][1, 0]
+
+
+@pytest.mark.parametrize(("noise", "rate"), [(1e-3, 100.0), (1e-2, 100.0), (1e-3, 1000.0)])
+def test_spline_smoothing_is_chosen_from_the_data(noise, rate):
+    """The opt-in GCV smoothing spline: its residual estimates the noise level, and its
+    derivatives beat the 11-sample Savitzky-Golay window at any rate."""
     dt = 1.0 / rate
     t, q, velocity, acceleration = noisy_sine(noise, dt=dt)
     demos = DemoSet.from_arrays([q], dt=dt, savgol_window=None)
@@ -361,8 +437,10 @@ def test_smoothing_can_be_fixed_and_round_trips_through_files(tmp_path):
     heavy = DemoSet.from_arrays([q], dt=0.01, savgol_window=None, smoothing=1e-3).smoothing_report()
     assert light["method"] == "spline" and light["lam"][0, 0] == 1e-12
     assert light["residual_rms"][0, 0] < heavy["residual_rms"][0, 0]
-    for demos in (DemoSet.from_arrays([q], dt=0.01, savgol_window=None, smoothing=1e-6),
-                  DemoSet.from_arrays([q], dt=0.01, savgol_window=None), DemoSet.from_arrays([q], dt=0.01)):
+    for demos in (DemoSet([t], [q], min_window_fraction=0.2),
+                  DemoSet.from_arrays([q], dt=0.01, savgol_window=None, smoothing=1e-6),
+                  DemoSet.from_arrays([q], dt=0.01, savgol_window=None), DemoSet.from_arrays([q], dt=0.01),
+                  DemoSet.from_arrays([q], dt=0.01, savgol_window=11)):
         demos.save(tmp_path / "d.npz")
         loaded = DemoSet.load(tmp_path / "d.npz")
         assert loaded == demos and loaded.smoothing_report()["method"] == demos.smoothing_report()["method"]
@@ -381,3 +459,49 @@ def test_a_fitted_model_reports_and_saves_the_smoothing(tmp_path):
     model.save(tmp_path / "m.npz")
     loaded = GMMDMP.load(tmp_path / "m.npz")
     np.testing.assert_array_equal(loaded.smoothing_["residual_rms"], model.smoothing_["residual_rms"])
+
+
+# ------------------------------------------------------------------ demonstrations that disagree
+def test_demonstrations_that_disagree_are_warned_about():
+    from dmp_pipeline import GMMDMP
+    from dmp_pipeline.errors import DemonstrationWarning
+
+    _, q, _, _ = noisy_sine(1e-3)
+    ramp = np.linspace(0.0, 1.0, q.size)
+    agree = DemoSet.from_arrays([np.column_stack([ramp, q]), np.column_stack([1.1 * ramp, q])], dt=0.01)
+    assert agree.disagreements() == []
+    opposite = DemoSet.from_arrays([np.column_stack([ramp, q]), np.column_stack([-ramp, q]),
+                                    np.column_stack([ramp, q])], dt=0.01)
+    (message,) = opposite.disagreements()
+    assert message.startswith("DOF dof0: demonstration(s) 1 move it the opposite way")
+    slow = DemoSet([np.arange(q.size) * 0.01, np.arange(q.size) * 0.03], [q, q])
+    (message,) = slow.disagreements()
+    assert "durations range from 2 to 6 s (x3)" in message
+    with pytest.warns(DemonstrationWarning, match="opposite way"):
+        GMMDMP(n_components=2).fit(opposite)
+    # a DOF that barely moves (net displacement at the noise level) is not judged
+    still = DemoSet.from_arrays([np.column_stack([ramp, 1e-4 * np.sign(k - 0.5) + 1e-4 *
+                                                  np.random.default_rng(k).standard_normal(q.size)])
+                                 for k in (0, 1)], dt=0.01)
+    assert still.disagreements() == []
+
+
+def test_model_files_from_before_the_gcv_window_still_load(tmp_path):
+    """A model file whose smoothing_window is one int (written before issue 11) loads; the window
+    is broadcast to (n_demos, n_dof) and the missing window_s / noise_std read as NaN."""
+    from dmp_pipeline import GMMDMP
+    from dmp_pipeline.npz_format import load_npz_checked, save_npz_atomic
+
+    _, q, _, _ = noisy_sine(1e-3)
+    model = GMMDMP(n_components=2).fit(DemoSet.from_arrays([q, 1.1 * q], dt=0.01, savgol_window=11))
+    model.save(tmp_path / "new.npz")
+    arrays = load_npz_checked(tmp_path / "new.npz", "baxter-lfd/dmp-model", 99)
+    old = {k: v for k, v in arrays.items() if k not in ("smoothing_window_s", "smoothing_noise_std", "format",
+                                                          "version")}
+    old["smoothing_window"] = np.array(11)
+    save_npz_atomic(tmp_path / "old.npz", str(arrays["format"]), int(arrays["version"]), old)
+    loaded = GMMDMP.load(tmp_path / "old.npz").smoothing_
+    np.testing.assert_array_equal(loaded["window"], np.full((2, 1), 11))
+    assert np.all(np.isnan(loaded["window_s"])) and np.all(np.isnan(loaded["noise_std"]))
+    np.testing.assert_array_equal(GMMDMP.load(tmp_path / "new.npz").smoothing_["window_s"],
+                                  model.smoothing_["window_s"])

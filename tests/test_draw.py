@@ -95,7 +95,7 @@ def demos(env) -> tuple[DemoSet, DemoSet]:
 @pytest.fixture(scope="module")
 def reproduction(env, demos) -> dict:
     """GMM-DMP on the task demos -> rollout (defaults) -> IK -> replay in BaxterDraw-v0."""
-    model = GMMDMP(max_components=10).fit(demos[1])
+    model = GMMDMP().fit(demos[1])
     rollout = model.rollout()
     reference = task_to_joint_reference(env.model, rollout)
     info, recorder = run(env, reference)

@@ -516,3 +516,15 @@ def test_module_docstring_lists_the_new_entities():
     doc = recording_module.__doc__
     assert "`report/<path>` | EncodedImage | static" in doc
     assert "`text/environments` | TextDocument | static" in doc
+
+
+def test_the_model_summary_says_which_smoothing_was_chosen(chunks, run_files):
+    """Issue 11: the recording reports the derivative estimator and, per DOF, its window and noise."""
+    text = chunks["model/summary"][0].to_record_batch().column("TextDocument:text").flatten().to_pylist()[0]
+    report = run_files["model"].smoothing_
+    assert f"smoothing: **{report['method']}**" in text
+    assert "| DOF | window (samples) | window (s) | noise std |" in text
+    rows = [line for line in text.splitlines() if line.startswith(f"| {JOINTS[0]} |") and line.count("|") == 5]
+    assert rows, text
+    window = float(rows[0].split("|")[2])
+    assert window == pytest.approx(float(np.median(report["window"][:, 0])), rel=1e-3)

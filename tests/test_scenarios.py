@@ -22,7 +22,7 @@ from cli.scenario import (
     validate_scenario,
 )
 from dmp_pipeline import DemoSet, Trajectory
-from dmp_pipeline.models import DMPModel
+from dmp_pipeline.models import DEFAULT_MAX_COMPONENTS, DMPModel
 
 BUNDLED = ("pour", "pour_other_cup", "pour_noisy", "draw_sine", "draw_noisy", "circle_payload")
 
@@ -53,7 +53,7 @@ def test_defaults_are_filled_in():
     assert scenario["seed"] == 0
     assert scenario["capture"] == {"source": "simulated", "n_demos": 5, "arm": "left", "shape": "Sine",
                                    "files": []}
-    assert scenario["fit"]["method"] == "gmm" and scenario["fit"]["max_components"] == 10
+    assert scenario["fit"]["method"] == "gmm" and scenario["fit"]["max_components"] == DEFAULT_MAX_COMPONENTS
     case = scenario["cases"][0]
     assert case["trajectory"] == "reproduction" and case["env"] == "BaxterPour-v0"
     assert case["controller"] == "rbfnn" and case["expect"] == {}
@@ -393,3 +393,12 @@ def test_an_interrupted_run_is_marked_failed_and_leaves_only_complete_files(tmp_
     assert not (run_dir / artifacts.METRICS).exists()
     assert not (run_dir / artifacts.RECORDING).exists()
     assert not list(run_dir.rglob(".*.tmp"))
+
+
+def test_fit_smoothing_key_fixes_the_derivative_estimator():
+    assert load_scenario(find_scenario("pour"))["fit"]["smoothing"] is None        # the demos' own
+    assert load_scenario(find_scenario("pour"), ['fit.smoothing="spline"'])["fit"]["smoothing"] == "spline"
+    assert load_scenario(find_scenario("pour"), ["fit.smoothing=21"])["fit"]["smoothing"] == 21
+    assert load_scenario(find_scenario("pour"), ['fit.smoothing="auto"'])["fit"]["smoothing"] == "auto"
+    with pytest.raises(ScenarioError, match=r"fit.smoothing: smoothing must be auto .*got 20"):
+        load_scenario(find_scenario("pour"), ["fit.smoothing=20"])
