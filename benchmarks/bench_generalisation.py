@@ -124,7 +124,12 @@ blurring (the demos' timing differs), so it oversmooths. Patience 6 buys 0.4 % w
 50 % more fit time and more choices at the cap. [2] median seconds per fit, range over noise
 levels, with the machine shared (load 2.5-3). [3] the library defaults since issue 11: 0 % noise
 ratio of medians 1.009 against mp_mean1000 (target <= 1: not met), 1 % noise 0.343 (met; 0.941
-against mp_mean100), better than one-demo LWR on 26/26 at both levels.
+against mp_mean100), better than one-demo LWR on 26/26 at both levels. Adding the unit-scaling
+rule ``amplitude_consistency=0.5`` (``dmp_pipeline.models``) left the medians unchanged (0.0575,
+0.0612) and lowered the means (0.0621 -> 0.0606, 0.0659 -> 0.0646; mp_mean1000: 0.0613, 0.2332):
+GShape 0.1061 -> 0.0733 and PShape 0.0675 -> 0.0621 without noise, better than mp_mean1000 on
+16/26 shapes without noise (was 15), better than mp_mean100 on 20/26 with noise (was 18); fit
+3.3-3.7 s, 5-6 % of the BIC choices at the cap (full run, 13 min, load 2.4-2.9).
 
 The functions are importable (``run``, ``Candidate``) so that a scratch script can compare
 candidates that need code, e.g. another derivative estimator, by passing ``Candidate(prepare=...)``:

@@ -18,7 +18,15 @@ Shared behaviour (:class:`DMPModel`):
   DOF's unit, i.e. 1 mrad for joints, and 0.2: a demo whose net motion is
   under a fifth of how far it travels, like the LASA Sine's y (net 1-2.6 mm,
   excursion 16 mm), gives forcing targets that are mostly amplified detail),
-  or when the demonstrations' amplitudes have opposite signs. Under unit scaling A is replaced by 1 in both
+  or when the demonstrations' amplitudes have opposite signs, or (``amplitude_consistency``,
+  default 0.5, issue 11) when the demonstrations' excursions agree better unscaled than scaled
+  by their amplitudes: CV(E) < 0.5 CV(E / |A|) over the demos (CV = std / mean; two or more
+  demos). Eq. (5) assumes that a DOF's whole motion scales with its amplitude; when the
+  amplitudes vary 2x between demos but the excursions do not (LASA GShape's x, PShape's y),
+  dividing by A makes the demos' forcing targets disagree and stretches a new goal's motion.
+  Measured on the 8 LASA shapes it touches or borders: GShape's leave-one-out error 0.106 ->
+  0.073, PShape's 0.068 -> 0.062, the others unchanged; no DOF of our simulated pour or drawing
+  demos (seeds 0-3) changes. Under unit scaling A is replaced by 1 in both
   eq. (5) and eq. (4): the forcing term is learned in absolute units and the
   demonstrated motion of that DOF is reproduced as it was (a held joint stays
   held, a joint that returns near its start keeps its excursion) instead of
@@ -88,19 +96,37 @@ from .gmm import bic_score, fit_gmm, fit_gmm_bic
 from .gmr import gmr_batch, gmr_mean_batch
 from .npz_format import load_npz_checked, require_keys, save_npz_atomic
 from .trajectory import Trajectory, check_space, version1_space
-from .validation import check_dt, check_duration, check_int, check_positive, check_samples, check_vector, is_number
+from .validation import (
+    check_dt,
+    check_duration,
+    check_int,
+    check_number,
+    check_positive,
+    check_samples,
+    check_vector,
+    is_number,
+)
 
 MODEL_FORMAT = "baxter-lfd/dmp-model"
 MODEL_VERSION = 2
 
 
-def unit_scaling_mask(demos: DemoSet, threshold: float, ratio: float) -> np.ndarray:
-    """DOFs that fall under the unit-scaling rule (see the module docstring): (n_dof,) bool."""
+def unit_scaling_mask(demos: DemoSet, threshold: float, ratio: float,
+                      consistency: float = 0.0) -> np.ndarray:
+    """DOFs that fall under the unit-scaling rule (see the module docstring): (n_dof,) bool.
+    ``consistency`` > 0 adds the rule CV(E) < consistency * CV(E / |A|) (two or more demos)."""
     amplitudes = demos.goals - demos.starts
     excursions = np.array([np.abs(q - q[0]).max(axis=0) for q in demos.positions])
     small = np.any(np.abs(amplitudes) < threshold + ratio * excursions, axis=0)
     mixed_sign = np.any(amplitudes > 0, axis=0) & np.any(amplitudes < 0, axis=0)
-    return small | mixed_sign
+    mask = small | mixed_sign
+    if consistency > 0.0 and demos.n_demos >= 2:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scaled = excursions / np.abs(amplitudes)
+            cv_scaled = scaled.std(axis=0) / scaled.mean(axis=0)
+            cv_unit = excursions.std(axis=0) / excursions.mean(axis=0)
+        mask |= np.isfinite(cv_scaled) & np.isfinite(cv_unit) & (cv_unit < consistency * cv_scaled)
+    return mask
 
 
 def forcing_training_data(demos: DemoSet, params: DMPParameters,
@@ -129,13 +155,15 @@ class DMPModel:
 
     def __init__(self, *, l1: float = 25.0, l2: float = 10.0, alpha1: float = 8.0,
                  alpha2: float = 8.0, amplitude_threshold: float = 1e-3,
-                 amplitude_ratio: float = 0.2, terminal_correction: bool = True) -> None:
+                 amplitude_ratio: float = 0.2, terminal_correction: bool = True,
+                 amplitude_consistency: float = 0.5) -> None:
         self.l1 = l1
         self.l2 = l2
         self.alpha1 = alpha1
         self.alpha2 = alpha2
         self.amplitude_threshold = amplitude_threshold
         self.amplitude_ratio = amplitude_ratio
+        self.amplitude_consistency = amplitude_consistency
         self.terminal_correction = terminal_correction
 
     # ------------------------------------------------------------------ parameters
@@ -146,7 +174,7 @@ class DMPModel:
     @classmethod
     def _param_names(cls) -> list[str]:
         return ["l1", "l2", "alpha1", "alpha2", "amplitude_threshold", "amplitude_ratio",
-                "terminal_correction"]
+                "amplitude_consistency", "terminal_correction"]
 
     @property
     def dmp_parameters(self) -> DMPParameters:
@@ -159,6 +187,7 @@ class DMPModel:
         if not (is_number(self.amplitude_ratio) and 0 <= self.amplitude_ratio < 1):
             raise InvalidInputError(
                 f"amplitude_ratio must be in [0, 1), got {self.amplitude_ratio!r}")
+        check_number("amplitude_consistency", self.amplitude_consistency, minimum=0.0)
 
     # ------------------------------------------------------------------ fitting
     def fit(self, demos: DemoSet, *, progress: Callable[[int, int], None] | None = None) -> DMPModel:
@@ -171,7 +200,7 @@ class DMPModel:
         self._validate_params()
         params = self.dmp_parameters
         self.unit_scaling_ = unit_scaling_mask(demos, self.amplitude_threshold,
-                                               self.amplitude_ratio)
+                                               self.amplitude_ratio, self.amplitude_consistency)
         self.phase_data_, self.forcing_data_, self.demo_index_ = forcing_training_data(
             demos, params, self.unit_scaling_)
         if not np.all(np.isfinite(self.forcing_data_)):
@@ -413,11 +442,12 @@ class GMMDMP(DMPModel):
                  max_iter: int = 500, n_init: int = 1, random_state: int = 0, l1: float = 25.0, l2: float = 10.0,
                  alpha1: float = 8.0, alpha2: float = 8.0,
                  amplitude_threshold: float = 1e-3, amplitude_ratio: float = 0.2,
-                 terminal_correction: bool = True) -> None:
+                 terminal_correction: bool = True, amplitude_consistency: float = 0.5) -> None:
         super().__init__(l1=l1, l2=l2, alpha1=alpha1, alpha2=alpha2,
                          amplitude_threshold=amplitude_threshold,
                          amplitude_ratio=amplitude_ratio,
-                         terminal_correction=terminal_correction)
+                         terminal_correction=terminal_correction,
+                         amplitude_consistency=amplitude_consistency)
         self.max_components = max_components
         self.bic_patience = bic_patience
         self.n_components = n_components
@@ -573,11 +603,12 @@ class LWRDMP(DMPModel):
     def __init__(self, n_basis: int = 50, *, width: float = 2.0, l1: float = 25.0,
                  l2: float = 10.0, alpha1: float = 8.0, alpha2: float = 8.0,
                  amplitude_threshold: float = 1e-3, amplitude_ratio: float = 0.2,
-                 terminal_correction: bool = True) -> None:
+                 terminal_correction: bool = True, amplitude_consistency: float = 0.5) -> None:
         super().__init__(l1=l1, l2=l2, alpha1=alpha1, alpha2=alpha2,
                          amplitude_threshold=amplitude_threshold,
                          amplitude_ratio=amplitude_ratio,
-                         terminal_correction=terminal_correction)
+                         terminal_correction=terminal_correction,
+                         amplitude_consistency=amplitude_consistency)
         self.n_basis = n_basis
         self.width = width
 

@@ -472,3 +472,22 @@ def test_fit_reports_progress_per_dof_without_changing_the_result(small_demos):
     lwr_calls = []
     LWRDMP(n_basis=10).fit(small_demos, progress=lambda done, total: lwr_calls.append((done, total)))
     assert lwr_calls == [(2, 2)]
+
+
+def test_a_dof_whose_excursion_does_not_scale_with_its_amplitude_gets_unit_scaling():
+    """Issue 11 (amplitude_consistency): three demos bulge out by the same 1.0 on the way, but
+    end 0.3, 0.45 and 0.6 from their start. Dividing by the amplitude would make their forcing
+    targets disagree 2x, so the DOF is unit-scaled; when the bulge scales with the amplitude the
+    paper's scaling stays; amplitude_consistency=0 turns the rule off."""
+    t = np.linspace(0.0, 1.0, 201)
+    bump = np.sin(np.pi * t)
+    ramp = 3 * t**2 - 2 * t**3
+    same_bulge = [np.column_stack([bump + a * ramp]) for a in (0.3, 0.45, 0.6)]
+    scaled_bulge = [np.column_stack([a * (bump / 0.3 + ramp)]) for a in (0.3, 0.45, 0.6)]
+    demos = DemoSet([t] * 3, same_bulge)
+    assert GMMDMP(n_components=2).fit(demos).unit_scaling_.tolist() == [True]
+    assert GMMDMP(n_components=2, amplitude_consistency=0.0).fit(demos).unit_scaling_.tolist() == [False]
+    assert GMMDMP(n_components=2).fit(DemoSet([t] * 3, scaled_bulge)).unit_scaling_.tolist() == [False]
+    assert GMMDMP(n_components=2).fit(DemoSet([t], same_bulge[:1])).unit_scaling_.tolist() == [False]
+    with pytest.raises(InvalidInputError, match="amplitude_consistency"):
+        GMMDMP(amplitude_consistency=-1.0).fit(demos)
