@@ -515,7 +515,7 @@ def fit(demos_path: Path, output: Path, method: str, max_components: int | None,
             k = f"{k}*"
         window = smoothing_info["window_s"][i] if i < len(smoothing_info["window_s"]) else None
         noise = smoothing_info["noise_std"][i] if i < len(smoothing_info["noise_std"]) else None
-        window_text = "-" if not window else f"{window:.3f}"
+        window_text = "-" if window is None else f"{window:.3f}"
         noise_text = "-" if noise is None else f"{scale * noise:.4f}"
         error = scale * summary["fit_error"][i]
         lines.append(f"{name:<10}{k!s:>4}{window_text:>12}{noise_text:>14}{error:>20.3f}")

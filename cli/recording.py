@@ -120,6 +120,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from dmp_pipeline.atomic import AtomicFile
+from dmp_pipeline.demos import smoothing_summary
 from dmp_pipeline.models import GMMDMP, forcing_training_data
 
 from .rerun_geometry import geom_archetypes, object_name, rest_poses, visible_geoms_by_body, xyzw
@@ -281,19 +282,18 @@ def _smoothing_lines(report: Any, keys: Sequence[str]) -> list[str]:
     of its window (samples, s) and noise estimate (the model's ``smoothing_`` report)."""
     if not report or str(report.get("method")) == "unknown":
         return ["smoothing: unknown (a model file from before issue 11)"]
-    lines = [f"smoothing: **{report['method']}** (medians over the demonstrations)", "",
+    summary = smoothing_summary(report)
+    lines = [f"smoothing: **{summary['method']}** (medians over the demonstrations)", "",
              "| DOF | window (samples) | window (s) | noise std |", "|---|---|---|---|"]
-    window = np.asarray(report["window"], float)
-    window_s = np.asarray(report.get("window_s", np.full(window.shape, np.nan)), float)
-    window, window_s = (np.where(values > 0, values, np.nan) for values in (window, window_s))  # 0: spline
-    noise = np.asarray(report.get("noise_std", np.full(window.shape, np.nan)), float)
-    def median(values: np.ndarray, j: int) -> str:
-        column = values[:, j] if values.ndim == 2 and values.shape[1] > j else np.array([np.nan])
-        return "-" if np.all(np.isnan(column)) else f"{np.nanmedian(column):.4g}"
+
+    def cell(key: str, j: int) -> str:
+        values = summary[key]
+        return "-" if j >= len(values) or values[j] is None else f"{values[j]:.4g}"
 
     for j, key in enumerate(keys):
-        lines.append(f"| {key} | {median(window, j)} | {median(window_s, j)} | {median(noise, j)} |")
+        lines.append(f"| {key} | {cell('window', j)} | {cell('window_s', j)} | {cell('noise_std', j)} |")
     return lines
+
 
 class RunRecording:
     """One rerun recording of a command (see the module docstring for paths and timelines).

@@ -343,7 +343,7 @@ def format_summary(metrics: Mapping[str, Any]) -> str:
         lines.append(f"fit: {fit['method']}{components}, fit error "
                      f"{', '.join(f'{1e3 * e:.3g}' for e in fit['fit_error'])} {unit}")
         if fit.get("smoothing"):
-            windows = [w for w in fit["smoothing"]["window_s"] if w]
+            windows = [w for w in fit["smoothing"]["window_s"] if w is not None]
             span = f", windows {min(windows):.3g}-{max(windows):.3g} s" if windows else ""
             lines.append(f"smoothing: {fit['smoothing']['method']}{span}")
     for check in metrics["checks"]:

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from dmp_pipeline import GMMDMP, LWRDMP, DemoSet, Trajectory
+from dmp_pipeline.demos import smoothing_summary
 from dmp_pipeline.errors import InvalidInputError
 from dmp_pipeline.models import DEFAULT_BIC_PATIENCE, DEFAULT_MAX_COMPONENTS, DMPModel
 from dmp_pipeline.validation import MAX_DURATION as MAX_DURATION
@@ -184,19 +185,6 @@ def parse_smoothing(value: object) -> int | str | None:
     if isinstance(value, bool) or not isinstance(value, int) or value < 5 or value % 2 == 0:
         raise StageError(f"smoothing must be {SMOOTHING_HELP} of at least 5 samples, got {value!r}")
     return value
-
-
-def smoothing_summary(report: dict[str, Any]) -> dict[str, Any]:
-    """Per DOF, the median over the demonstrations of what the derivative estimator chose:
-    ``window`` (samples), ``window_s`` (s) and ``noise_std`` (rad or m; None where unknown)."""
-    def medians(key: str) -> list[float | None]:
-        values = np.asarray(report.get(key, np.zeros((0, 0))), float)
-        if values.ndim != 2 or values.shape[0] == 0:
-            return []
-        return [None if np.all(np.isnan(column)) else float(np.nanmedian(column)) for column in values.T]
-
-    return {"method": str(report["method"]), "window": medians("window"), "window_s": medians("window_s"),
-            "noise_std": medians("noise_std")}
 
 
 def reproduction_errors(model: DMPModel, demos: DemoSet) -> np.ndarray:

@@ -36,14 +36,15 @@ from the (noisy) positions, never by raw finite differences. Three estimators
   the spline and its first two derivatives, and ``smoothing`` fixes lambda. It is 10-20x
   slower than the GCV window search (scipy's GCV takes 0.5 s for 600 samples).
 
-Why the GCV window is the default (issue 11, measured with ``benchmarks/bench_generalisation.py``
-and ``benchmarks/README.md``): a fixed window in samples cannot suit every sampling rate and
-noise level (11 samples lost the LASA shapes at 1 % noise); GCV assumes white noise, so
-correlated irregularities (a demonstrator's tremor) are kept as motion and left to the GMM,
-which averages them over the demonstrations. :meth:`DemoSet.smoothing_report` says what was
-chosen. Every estimator needs uniform sampling: a demo whose sample intervals vary by more than
-0.1 % of their median is first resampled by linear interpolation onto a uniform grid with the
-same number of samples over the same time span.
+Why the GCV window is the default (issue 11, measured with ``benchmarks/bench_generalisation.py``;
+numbers in the README's "Noisy demonstrations"): a fixed window in samples cannot suit every
+sampling rate and noise level (11 samples lost the LASA shapes at 1 % noise). GCV assumes white
+noise, so it keeps correlated irregularities (a demonstrator's tremor, handwriting jitter) as
+motion and, on clean demos, picks the smallest window; the 5 % floor removes what the GMM could
+not represent anyway. :meth:`DemoSet.smoothing_report` says what was chosen. Every estimator
+needs uniform sampling: a demo whose sample intervals vary by more than 0.1 % of their median
+is first resampled by linear interpolation onto a uniform grid with the same number of samples
+over the same time span.
 
 ``.npz`` schema (``format = "baxter-lfd/demoset"``, ``version = 2``):
 
@@ -151,18 +152,22 @@ def savgol_hat_trace(n_samples: int, window: int, order: int) -> float:
     return float((n_samples - 2 * half) * leverage[half] + 2.0 * leverage[:half].sum())
 
 
+def smallest_window(order: int) -> int:
+    """The smallest odd Savitzky-Golay window a polynomial of ``order`` allows (> ``order``)."""
+    return order + 1 if (order + 1) % 2 else order + 2
+
+
 def _odd_window(samples: float, n_samples: int, order: int) -> int:
-    """The odd window nearest ``samples`` (rounded up), at least the smallest the order allows and
-    at most ``n_samples``."""
-    smallest = order + 1 if (order + 1) % 2 else order + 2
+    """The odd window nearest ``samples`` (rounded up), at least :func:`smallest_window` and at
+    most ``n_samples``."""
     window = int(np.ceil(samples)) // 2 * 2 + 1
     largest = n_samples if n_samples % 2 else n_samples - 1
-    return int(max(smallest, min(window, largest)))
+    return int(max(smallest_window(order), min(window, largest)))
 
 
 def gcv_candidate_windows(n_samples: int, order: int) -> np.ndarray:
     """The odd windows the GCV search tries for a demo of ``n_samples`` samples (ascending)."""
-    smallest = order + 1 if (order + 1) % 2 else order + 2
+    smallest = smallest_window(order)
     largest = max(smallest, min(n_samples, int(GCV_MAX_FRACTION * n_samples)))
     grid = (np.geomspace(smallest, largest, GCV_GRID) // 2 * 2 + 1).astype(int)
     grid = np.unique(grid)
@@ -272,7 +277,7 @@ def min_samples(window: int | str | None, order: int = 3) -> int:
     if window is None:
         return MIN_SPLINE_SAMPLES
     if window == AUTO:
-        return int(gcv_candidate_windows(10**6, order)[0])
+        return smallest_window(order)
     return int(window)
 
 
@@ -286,6 +291,23 @@ def _too_short(window: int | str | None, order: int, n_samples: int) -> str | No
     if window == AUTO:
         return f"fewer than the {needed} the Savitzky-Golay filter of order {order} needs"
     return f"fewer than the filter window savgol_window={window}"
+
+
+def smoothing_summary(report: dict) -> dict:
+    """Per DOF, the median over the demonstrations of what a :meth:`DemoSet.smoothing_report`
+    (or a model's ``smoothing_``) says: ``{"method", "window" (samples), "window_s" (s),
+    "noise_std" (rad or m)}``, each a list (n_dof,) with None where unknown (a window of 0, the
+    spline's; NaN; an empty report from an old model file)."""
+    def medians(key: str, positive: bool) -> list[float | None]:
+        values = np.asarray(report.get(key, np.zeros((0, 0))), float)
+        if values.ndim != 2 or values.shape[0] == 0:
+            return []
+        if positive:
+            values = np.where(values > 0, values, np.nan)
+        return [None if np.all(np.isnan(column)) else float(np.nanmedian(column)) for column in values.T]
+
+    return {"method": str(report["method"]), "window": medians("window", True),
+            "window_s": medians("window_s", True), "noise_std": medians("noise_std", False)}
 
 
 def _demo_list(positions) -> list:

@@ -24,11 +24,13 @@ Shared behaviour (:class:`DMPModel`):
   demos). Eq. (5) assumes that a DOF's whole motion scales with its amplitude; when the
   amplitudes vary 2x between demos but the excursions do not (LASA GShape's x, PShape's y),
   dividing by A makes the demos' forcing targets disagree and stretches a new goal's motion.
-  Measured on the 8 LASA shapes it touches or borders: GShape's leave-one-out error 0.106 ->
-  0.073, PShape's 0.068 -> 0.062, the others unchanged; no DOF of our simulated pour or drawing
-  demos (seeds 0-3) changes. Under unit scaling A is replaced by 1 in both
-  eq. (5) and eq. (4): the forcing term is learned in absolute units and the
-  demonstrated motion of that DOF is reproduced as it was (a held joint stays
+  The factor 0.5 asks for clear evidence (twice the agreement), so that demos whose excursion
+  and amplitude vary alike, within noise, keep the paper's scaling. Measured (LASA leave-one-out,
+  all 26 shapes x 7 folds, clean / 1 % noise): GShape 0.106 -> 0.073 / 0.107 -> 0.076, PShape
+  0.068 -> 0.062 / 0.0701 -> 0.0695, four more shapes within +-1 % (NShape 0.0643 -> 0.0645), the
+  other 20 unchanged; no DOF of our simulated pour or drawing demos (seeds 0-3) changes. Under
+  unit scaling A is replaced by 1 in both eq. (5) and eq. (4): the forcing term is learned in
+  absolute units and the demonstrated motion of that DOF is reproduced as it was (a held joint stays
   held, a joint that returns near its start keeps its excursion) instead of
   being divided by ~0 or flipping sign between demonstrations. Such DOFs are
   flagged in ``unit_scaling_``; a new goal moves them (the spring still
@@ -390,14 +392,18 @@ class GMMDMP(DMPModel):
 
     Parameters
     ----------
-    max_components : int, default 10
+    max_components : int, default :data:`DEFAULT_MAX_COMPONENTS` (30)
         Largest K tried; K is chosen by BIC (eq. 16) over 1, 2, ... A cap that BIC's choice
         reaches is warned about (:class:`~dmp_pipeline.errors.ModelSelectionWarning`,
-        ``bic_at_cap_``): then the cap, not BIC, chose the model.
-    bic_patience : int or None, default None
+        ``bic_at_cap_``): then the cap, not BIC, chose the model. Why 30 (issue 11, LASA
+        leave-one-out, ``benchmarks/bench_generalisation.py``): with 10, BIC's choice was the cap
+        in 52-85 % of the fits; with 30 and patience 3, in 4-7 %.
+    bic_patience : int or None, default :data:`DEFAULT_BIC_PATIENCE` (3)
         Stop a DOF's sweep once BIC has not improved for this many consecutive K (the choice
         is then interior), so a large ``max_components`` costs only the K up to BIC's minimum
-        plus ``bic_patience``; None sweeps every K up to ``max_components``.
+        plus ``bic_patience``; None sweeps every K up to ``max_components``. Why 3: patience 6
+        was 0.4 % better on clean LASA at 50 % more fit time, with 24-27 % of the choices at
+        the cap (it reaches 30 more often).
     n_components : int, optional
         An explicit K for every DOF (skips the BIC sweep).
     phase_coordinate : {"log", "linear"}
@@ -416,8 +422,8 @@ class GMMDMP(DMPModel):
         (see :mod:`dmp_pipeline.gmm`).
     random_state : int
         Seed of the k-means++ initialisation; the same seed gives the same model.
-    l1, l2, alpha1, alpha2, amplitude_threshold :
-        DMP constants and the unit-scaling threshold (see :class:`DMPModel`).
+    l1, l2, alpha1, alpha2, amplitude_threshold, amplitude_ratio, amplitude_consistency :
+        DMP constants and the unit-scaling rule (module docstring).
 
     Attributes
     ----------
