@@ -131,6 +131,27 @@ GShape 0.1061 -> 0.0733 and PShape 0.0675 -> 0.0621 without noise, better than m
 16/26 shapes without noise (was 15), better than mp_mean100 on 20/26 with noise (was 18); fit
 3.3-3.7 s, 5-6 % of the BIC choices at the cap (full run, 13 min, load 2.4-2.9).
 
+Third round (same protocol, all 26 shapes, library code after the k-means/EM speed-up, which
+moved the defaults' clean median by 1e-4; "floor" = ``min_window_fraction``, "c" =
+``amplitude_consistency``; load average 2.4-3.6, fit seconds are medians per fit):
+
+======================================  =====================  =====================  ==========
+candidate                               0 %: median  <mp1000   1 %: median  <mp1000   fit s
+======================================  =====================  =====================  ==========
+floor 3 %, c 0.5 (clean only)           0.0586       13        -                      2.8
+floor 4 %, c 0.5 (clean only)           0.0576       16        -                      3.3
+floor 5 %, c 0.5 (the first defaults)   0.0576       15        0.0619       26        1.7-1.9
+floor 7 %, c 0.5                        0.0564       17        0.0617       26        1.8-1.9
+floor 10 %, c 0.5                       0.0608       10        0.0619       26        2.0-3.0
+floor 7 %, c 1.0 (the defaults now)     0.0554       16        0.0592       26        1.9-2.9
+same, noise seed 1 (no choice used it)  -                      0.0609       26        2.3
+======================================  =====================  =====================  ==========
+
+(floors 3 and 4 % were run before the speed-up.) The defaults now: 0 % noise ratio of medians
+0.973 against mp_mean1000 (met), 1 % noise 0.332 (met; 0.911 against mp_mean100, better on
+20/26), better than one-demo LWR on 26/26 at both levels; with noise seed 1: 0.308 (26/26),
+0.943 against mp_mean100 (17/26). Both defaults were chosen on noise seed 0 of this benchmark.
+
 The functions are importable (``run``, ``Candidate``) so that a scratch script can compare
 candidates that need code, e.g. another derivative estimator, by passing ``Candidate(prepare=...)``:
 a callable ``(times, positions, demoset_kwargs) -> DemoSet``.

@@ -15,7 +15,7 @@ from the (noisy) positions, never by raw finite differences. Three estimators
 * ``"auto"`` (default): a Savitzky-Golay filter (:func:`scipy.signal.savgol_filter`, order
   ``savgol_order``, ``mode="interp"``) whose window is chosen per demo and DOF from the data by
   generalised cross-validation (:func:`gcv_savgol_window`), but never below
-  ``min_window_fraction`` (default :data:`MIN_WINDOW_FRACTION` = 5 %) of the demo's samples,
+  ``min_window_fraction`` (default :data:`MIN_WINDOW_FRACTION` = 7 %) of the demo's samples,
   the resolution the GMM can learn. GCV's window minimises the modified
   ``GCV(w) = T * RSS(w) / (T - gamma tr H_w)^2`` (``gamma`` = :data:`GCV_GAMMA` = 1.4), where
   RSS is the sum of squared residuals of the smoothed positions and ``tr H_w`` the trace of the
@@ -40,7 +40,7 @@ Why the GCV window is the default (issue 11, measured with ``benchmarks/bench_ge
 numbers in the README's "Noisy demonstrations"): a fixed window in samples cannot suit every
 sampling rate and noise level (11 samples lost the LASA shapes at 1 % noise). GCV assumes white
 noise, so it keeps correlated irregularities (a demonstrator's tremor, handwriting jitter) as
-motion and, on clean demos, picks the smallest window; the 5 % floor removes what the GMM could
+motion and, on clean demos, picks the smallest window; the 7 % floor removes what the GMM could
 not represent anyway. :meth:`DemoSet.smoothing_report` says what was chosen. Every estimator
 needs uniform sampling: a demo whose sample intervals vary by more than 0.1 % of their median
 is first resampled by linear interpolation onto a uniform grid with the same number of samples
@@ -60,7 +60,8 @@ key            dtype / shape                meaning
                                             spline; -1: chosen by GCV) and order
 ``smoothing``  float64 ()                   the spline's fixed lambda (NaN: GCV)
 ``min_window_  float64 ()                   the smallest GCV window as a share of the
-fraction``                                  demo's samples (optional, default 0.05)
+fraction``                                  demo's samples (optional, default
+                                            :data:`MIN_WINDOW_FRACTION`)
 ============== ============================ =====================================
 
 Version 1 files (no ``space``) still load, with the space of
@@ -113,7 +114,12 @@ AUTO = "auto"
 #: jitter of the LASA handwriting), and the GMR mean follows it instead of the shape the
 #: demonstrations share. Measured (benchmarks/README.md): GCV alone picks the smallest window
 #: (5 samples) on the clean LASA shapes and on our drawing demos, and generalises worse there.
-MIN_WINDOW_FRACTION = 0.05
+#: The value was chosen on the LASA leave-one-out benchmark (benchmarks/bench_generalisation.py,
+#: noise seed 0) among 3, 4, 5, 7 and 10 %: clean medians 0.0586, 0.0576, 0.0576, 0.0564,
+#: 0.0608 (amplitude_consistency 0.5; 3 and 4 % before the EM speed-up of the same session,
+#: which moved the 5 % median by 1e-4); 1 % noise medians 0.0619 (5 %), 0.0617 (7 %), 0.0619 (10 %).
+#: Wider windows start to round the shapes' corners (10 %: worse on 16 of 26 shapes).
+MIN_WINDOW_FRACTION = 0.07
 _UNIFORM_TOLERANCE = 1e-3
 #: :meth:`DemoSet.disagreements` reports durations whose longest / shortest exceeds this.
 DURATION_RATIO_LIMIT = 2.0
@@ -362,7 +368,7 @@ class DemoSet:
     smoothing : float or None, default None
         The smoothing spline's lambda (>= 0, in the units of ``t^3``); None chooses it per demo
         and DOF by GCV. Ignored with an integer ``savgol_window``.
-    min_window_fraction : float, default :data:`MIN_WINDOW_FRACTION` (0.05)
+    min_window_fraction : float, default :data:`MIN_WINDOW_FRACTION` (0.07)
         With ``savgol_window="auto"``: the window is at least this share of the demo's samples
         (0: GCV's choice alone). Ignored otherwise.
 

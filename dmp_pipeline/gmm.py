@@ -19,6 +19,9 @@ Numerical choices (the paper is silent on them):
   (``10 * eps``) instead of dividing by zero.
 * **Convergence.** EM stops when the mean log-likelihood per sample changes by
   less than ``tol`` (default 1e-4, ten times tighter than scikit-learn's 1e-3) or after ``max_iter`` iterations.
+  k-means (the initialisation) stops on scikit-learn's ``KMeans`` criterion, centres
+  moving by less than 1e-4 of the data variance, rather than at Lloyd's fixed point:
+  EM refines the partition anyway (see :func:`kmeans`).
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from .validation import check_int
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
 _EPS = 10.0 * np.finfo(float).eps
+_UNDERFLOW = 1e-30   # a float32 normaliser below this is recomputed in float64 (em)
 
 
 @dataclass(frozen=True)
@@ -77,18 +81,28 @@ def _quadratic_features(X: np.ndarray) -> np.ndarray:
 
 
 def kmeans(X: np.ndarray, n_clusters: int, rng: np.random.Generator,
-           max_iter: int = 300) -> tuple[np.ndarray, np.ndarray]:
-    """k-means partition of ``X`` (N, D) minimising eq. (12).
+           max_iter: int = 300, tol: float = 1e-4) -> tuple[np.ndarray, np.ndarray]:
+    """k-means partition of 2-D data ``X`` (N, 2) minimising eq. (12).
 
-    k-means++ seeding from ``rng``, then Lloyd's assignment/update steps until
-    the partition no longer changes (or ``max_iter``). An empty cluster is
-    re-seeded with the point farthest from its centre. Returns ``(labels (N,),
-    centres (K, D))``.
+    k-means++ seeding from ``rng`` (greedy, 2 + log K trials per centre, as
+    scikit-learn does), then Lloyd's assignment/update steps until the partition no
+    longer changes, the centres move by less than ``tol`` (sum of squared shifts,
+    relative to the mean variance of the columns: scikit-learn's ``KMeans`` criterion
+    and default, the initialisation scikit-learn's ``GaussianMixture`` uses; ``tol=0``
+    runs Lloyd to its fixed point) or ``max_iter``. EM refines the partition
+    afterwards, so the last few Lloyd steps, which move a handful of points, buy
+    nothing but time (80-300 steps to the fixed point against 6-33 at tol 1e-4 on the
+    forcing data of ``benchmarks/bench_motion.py``). An empty cluster is re-seeded with
+    the point farthest from its centre. Returns ``(labels (N,), centres (K, 2))``; the
+    centres are the means of the returned labels' members.
     """
+    X = _check_data(X)
     n = X.shape[0]
-    centres = np.empty((n_clusters, X.shape[1]))
+    x0 = np.ascontiguousarray(X[:, 0], dtype=float)
+    x1 = np.ascontiguousarray(X[:, 1], dtype=float)
+    centres = np.empty((n_clusters, 2))
     centres[0] = X[rng.integers(n)]
-    closest = np.sum((X - centres[0]) ** 2, axis=1)
+    closest = (x0 - centres[0, 0]) ** 2 + (x1 - centres[0, 1]) ** 2
     trials = 2 + int(np.log(n_clusters))          # greedy k-means++, as scikit-learn does
     for k in range(1, n_clusters):
         total = closest.sum()
@@ -96,16 +110,18 @@ def kmeans(X: np.ndarray, n_clusters: int, rng: np.random.Generator,
             centres[k] = X[rng.integers(n)]
             continue
         picks = np.minimum(np.searchsorted(np.cumsum(closest), rng.random(trials) * total), n - 1)
-        candidate_distances = np.minimum(
-            closest[None, :], np.sum((X[None, :, :] - X[picks][:, None, :]) ** 2, axis=2))
+        candidate_distances = (x0[None, :] - x0[picks][:, None]) ** 2
+        candidate_distances += (x1[None, :] - x1[picks][:, None]) ** 2
+        np.minimum(closest[None, :], candidate_distances, out=candidate_distances)
         best = int(np.argmin(candidate_distances.sum(axis=1)))
         centres[k] = X[picks[best]]
         closest = candidate_distances[best]
-    squared_norms = np.sum(X * X, axis=1)
+    threshold = tol * float(np.mean(X.var(axis=0)))
     labels = np.full(n, -1)
     for _ in range(max_iter):
-        distances = squared_norms[:, None] - 2.0 * X @ centres.T + np.sum(centres**2, axis=1)
-        new_labels = np.argmin(distances, axis=1)
+        distances = (x0[None, :] - centres[:, 0:1]) ** 2        # (K, N)
+        distances += (x1[None, :] - centres[:, 1:2]) ** 2
+        new_labels = np.argmin(distances, axis=0)
         if np.array_equal(new_labels, labels):
             break
         labels = new_labels
@@ -113,7 +129,7 @@ def kmeans(X: np.ndarray, n_clusters: int, rng: np.random.Generator,
         if np.any(counts == 0):
             # re-seed each empty cluster with a distinct point far from its centre, taken
             # from a cluster that keeps at least one member
-            spread = distances[np.arange(n), labels].copy()
+            spread = distances[labels, np.arange(n)]
             for k in np.flatnonzero(counts == 0):
                 spread[counts[labels] <= 1] = -np.inf
                 far = int(np.argmax(spread))
@@ -124,8 +140,11 @@ def kmeans(X: np.ndarray, n_clusters: int, rng: np.random.Generator,
                 counts[k] = 1
                 spread[far] = -np.inf
         counts = np.maximum(counts, 1)
-        for d in range(X.shape[1]):
-            centres[:, d] = np.bincount(labels, weights=X[:, d], minlength=n_clusters) / counts
+        previous = centres.copy()
+        centres[:, 0] = np.bincount(labels, weights=x0, minlength=n_clusters) / counts
+        centres[:, 1] = np.bincount(labels, weights=x1, minlength=n_clusters) / counts
+        if np.sum((centres - previous) ** 2) <= threshold:
+            break
     return labels, centres
 
 
@@ -145,23 +164,32 @@ def init_from_partition(X: np.ndarray, labels: np.ndarray, n_components: int,
     return weights, means, covariances
 
 
-def _log_density_coefficients(weights: np.ndarray, means: np.ndarray,
-                              covariances: np.ndarray) -> np.ndarray:
-    """Coefficients (6, K) such that features @ coef = log(alpha_k N(x; mu_k, Sigma_k)).
+def _log_density_coefficients(weights: np.ndarray, m0: np.ndarray, m1: np.ndarray,
+                              a: np.ndarray, b: np.ndarray, c: np.ndarray,
+                              out: np.ndarray) -> float:
+    """Fill ``out`` (K, 6) so that ``out @ features = log(alpha_k N(x; mu_k, Sigma_k)) - shift``.
 
     Expands the quadratic form of eq. (11) with the precision matrix
-    P = Sigma^-1 (2x2, closed form), so one matrix product evaluates every
-    component at every sample.
+    P = Sigma^-1 (2x2, closed form), so one matrix product with the quadratic
+    features [x0^2, x0 x1, x1^2, x0, x1, 1] evaluates every component at every sample.
+    Inputs are per component (K,): weights alpha, means (m0, m1), covariance
+    entries [[a, b], [b, c]]. ``shift`` (returned) is the largest peak value
+    ``max_k log(alpha_k N(mu_k; mu_k, Sigma_k))``, so every shifted log density is
+    <= 0 and its exponential cannot overflow.
     """
-    a, b, c = covariances[:, 0, 0], covariances[:, 0, 1], covariances[:, 1, 1]
     det = a * c - b * b
     p00, p01, p11 = c / det, -b / det, a / det
-    m0, m1 = means[:, 0], means[:, 1]
     l0 = p00 * m0 + p01 * m1
     l1 = p01 * m0 + p11 * m1
-    constant = (np.log(weights) - _LOG_2PI - 0.5 * np.log(det)
-                - 0.5 * (m0 * l0 + m1 * l1))
-    return np.stack([-0.5 * p00, -p01, -0.5 * p11, l0, l1, constant])
+    peak = np.log(weights) - _LOG_2PI - 0.5 * np.log(det)
+    shift = float(peak.max())
+    out[:, 0] = -0.5 * p00
+    out[:, 1] = -p01
+    out[:, 2] = -0.5 * p11
+    out[:, 3] = l0
+    out[:, 4] = l1
+    out[:, 5] = peak - shift - 0.5 * (m0 * l0 + m1 * l1)
+    return shift
 
 
 def component_log_density(X: np.ndarray, means: np.ndarray,
@@ -195,60 +223,84 @@ def em(X: np.ndarray, weights: np.ndarray, means: np.ndarray, covariances: np.nd
     accurate for data of unit scale); ``weights`` (K,), ``means`` (K, 2),
     ``covariances`` (K, 2, 2). Stops when the mean log-likelihood per sample
     changes by less than ``tol``. Both steps are matrix products with the
-    quadratic features of the data: E-step ``features @ coef`` (N, K), M-step
-    ``responsibilities.T @ features`` (the weighted sufficient statistics).
+    quadratic features of the data: E-step ``coef @ features`` (K, N), M-step
+    ``responsibilities @ (features / norm).T`` (the weighted sufficient statistics;
+    dividing the (6, N) features by each sample's normaliser instead of the (K, N)
+    responsibilities saves a pass over the largest array).
+
+    The E-step runs in float32 (log densities, exponentials, each sample's normaliser
+    over the K components and its log): relative error ~1e-6 in the responsibilities,
+    far below the EM tolerance, at half the memory traffic of float64; the
+    log-likelihood's sum over samples and the M-step are accumulated in float64, and
+    the log-likelihood returned is recomputed in float64. The log densities are
+    shifted by one scalar, the largest component peak
+    (see :func:`_log_density_coefficients`), instead of by each sample's maximum,
+    which saves two more passes; samples whose shifted densities all underflow
+    (normaliser below 1e-30, far from every component) are recomputed exactly in
+    float64 with their own maximum, so the result does not depend on the shortcut.
     """
     n = X.shape[0]
-    # The E-step runs in float32 (log densities, exponentials, normalisation): relative
-    # error ~1e-6 in the responsibilities, far below the EM tolerance, at half the memory
-    # traffic of float64; the log-likelihood and the M-step are accumulated in float64.
+    n_components = weights.size
     features = np.ascontiguousarray(_quadratic_features(X).T)      # (6, N) float64
     features32 = features.astype(np.float32)
-    weights, means, covariances = weights.copy(), means.copy(), covariances.copy()
+    w = weights.astype(float)
+    m0, m1 = means[:, 0].astype(float), means[:, 1].astype(float)
+    a = covariances[:, 0, 0].astype(float)
+    b = covariances[:, 0, 1].astype(float)
+    c = covariances[:, 1, 1].astype(float)
+    coef = np.empty((n_components, 6))
+    coef32 = np.empty((n_components, 6), dtype=np.float32)
+    densities = np.empty((n_components, n), dtype=np.float32)
+    densities64 = np.empty((n_components, n))
+    floor = reg_covar * reg_covar
     previous = -np.inf
     converged = False
-    total = -np.inf
     n_iter = 0
     while n_iter < max_iter:
         n_iter += 1
-        coef = _log_density_coefficients(weights, means, covariances).T
-        log_weighted = coef.astype(np.float32) @ features32          # (K, N) float32
-        peak = log_weighted.max(axis=0)                              # (N,)
-        log_weighted -= peak
-        responsibilities = np.exp(log_weighted, out=log_weighted)
-        norm = responsibilities.sum(axis=0)
-        total = float(np.sum(np.log(norm), dtype=float) + np.sum(peak, dtype=float))
-        mean_ll = total / n
+        shift = _log_density_coefficients(w, m0, m1, a, b, c, coef)
+        coef32[...] = coef
+        np.matmul(coef32, features32, out=densities)                 # shifted log densities
+        np.exp(densities, out=densities)
+        norm = densities.sum(axis=0)                                 # (N,) float32
+        log_norm_sum = n * shift
+        if norm.min() < _UNDERFLOW:
+            far = np.flatnonzero(norm < _UNDERFLOW)
+            exact = coef @ features[:, far]
+            peak = exact.max(axis=0)
+            exact = np.exp(exact - peak)
+            densities[:, far] = exact
+            norm[far] = exact.sum(axis=0)
+            log_norm_sum += float(peak.sum())
+        mean_ll = (float(np.log(norm).sum(dtype=float)) + log_norm_sum) / n
         if abs(mean_ll - previous) < tol:
             converged = True
             break
         previous = mean_ll
-        responsibilities /= norm
         # weighted sufficient statistics, (K, 6): sums of r * [x0^2, x0 x1, x1^2, x0, x1, 1]
-        stats = responsibilities.astype(float) @ features.T
+        densities64[...] = densities
+        stats = densities64 @ (features / norm).T
         nk = stats[:, 5] + _EPS
-        weights = nk / nk.sum()
+        w = nk / nk.sum()
         m0 = stats[:, 3] / nk
         m1 = stats[:, 4] / nk
-        means = np.column_stack([m0, m1])
-        covariances = np.empty((weights.size, 2, 2))
-        covariances[:, 0, 0] = np.maximum(stats[:, 0] / nk - m0 * m0, 0.0) + reg_covar
-        covariances[:, 0, 1] = covariances[:, 1, 0] = stats[:, 1] / nk - m0 * m1
-        covariances[:, 1, 1] = np.maximum(stats[:, 2] / nk - m1 * m1, 0.0) + reg_covar
-        det = covariances[:, 0, 0] * covariances[:, 1, 1] - covariances[:, 0, 1] ** 2
-        floor = reg_covar * reg_covar
-        if np.any(det < floor):   # keep every matrix positive definite
-            shrink = det < floor
-            limit = np.sqrt(np.maximum(covariances[shrink, 0, 0] * covariances[shrink, 1, 1]
-                                       - floor, 0.0))
-            covariances[shrink, 0, 1] = covariances[shrink, 1, 0] = (
-                np.sign(covariances[shrink, 0, 1]) * limit)
+        a = np.maximum(stats[:, 0] / nk - m0 * m0, 0.0) + reg_covar
+        b = stats[:, 1] / nk - m0 * m1
+        c = np.maximum(stats[:, 2] / nk - m1 * m1, 0.0) + reg_covar
+        shrink = a * c - b * b < floor
+        if shrink.any():   # keep every matrix positive definite
+            b[shrink] = np.sign(b[shrink]) * np.sqrt(np.maximum(a[shrink] * c[shrink] - floor, 0.0))
     if not converged:
-        warnings.warn(f"EM did not converge in max_iter={max_iter} iterations ({weights.size} components, "
+        warnings.warn(f"EM did not converge in max_iter={max_iter} iterations ({n_components} components, "
                       f"{n} samples): raise max_iter or tol", ConvergenceWarning, stacklevel=2)
+    means = np.column_stack([m0, m1])
+    covariances = np.empty((n_components, 2, 2))
+    covariances[:, 0, 0] = a
+    covariances[:, 0, 1] = covariances[:, 1, 0] = b
+    covariances[:, 1, 1] = c
     # report the float64 log-likelihood of the returned parameters
-    total = log_likelihood(X, weights, means, covariances)
-    return GaussianMixture2D(weights, means, covariances, total, n_iter, converged)
+    total = log_likelihood(X, w, means, covariances)
+    return GaussianMixture2D(w, means, covariances, total, n_iter, converged)
 
 
 def bic_score(log_likelihood_value: float, n_components: int, n_samples: int) -> float:

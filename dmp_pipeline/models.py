@@ -19,16 +19,18 @@ Shared behaviour (:class:`DMPModel`):
   under a fifth of how far it travels, like the LASA Sine's y (net 1-2.6 mm,
   excursion 16 mm), gives forcing targets that are mostly amplified detail),
   or when the demonstrations' amplitudes have opposite signs, or (``amplitude_consistency``,
-  default 0.5, issue 11) when the demonstrations' excursions agree better unscaled than scaled
-  by their amplitudes: CV(E) < 0.5 CV(E / |A|) over the demos (CV = std / mean; two or more
-  demos). Eq. (5) assumes that a DOF's whole motion scales with its amplitude; when the
+  default :data:`DEFAULT_AMPLITUDE_CONSISTENCY` = 1.0, issue 11) when the demonstrations'
+  excursions agree better unscaled than scaled by their amplitudes: CV(E) < c CV(E / |A|) over
+  the demos (CV = std / mean; two or more demos; c = ``amplitude_consistency``, 0 turns the
+  rule off). Eq. (5) assumes that a DOF's whole motion scales with its amplitude; when the
   amplitudes vary 2x between demos but the excursions do not (LASA GShape's x, PShape's y),
   dividing by A makes the demos' forcing targets disagree and stretches a new goal's motion.
-  The factor 0.5 asks for clear evidence (twice the agreement), so that demos whose excursion
-  and amplitude vary alike, within noise, keep the paper's scaling. Measured (LASA leave-one-out,
-  all 26 shapes x 7 folds, clean / 1 % noise): GShape 0.106 -> 0.073 / 0.107 -> 0.076, PShape
-  0.068 -> 0.062 / 0.0701 -> 0.0695, four more shapes within +-1 % (NShape 0.0643 -> 0.0645), the
-  other 20 unchanged; no DOF of our simulated pour or drawing demos (seeds 0-3) changes. Under
+  With c = 1 the demonstrations decide: the scaling under which their excursions agree better
+  is used. c < 1 would ask for more evidence before leaving the paper's scaling; c = 0.5 was
+  the default at first. Measured (LASA leave-one-out, all 26 shapes x 7 folds, with the 7 %
+  smoothing floor): medians 0.0564 -> 0.0554 clean and 0.0617 -> 0.0592 at 1 % noise going from
+  c = 0.5 to 1.0 (c = 0.5 against no rule: GShape 0.106 -> 0.073, PShape 0.068 -> 0.062 clean).
+  Under
   unit scaling A is replaced by 1 in both eq. (5) and eq. (4): the forcing term is learned in
   absolute units and the demonstrated motion of that DOF is reproduced as it was (a held joint stays
   held, a joint that returns near its start keeps its excursion) instead of
@@ -113,6 +115,11 @@ MODEL_FORMAT = "baxter-lfd/dmp-model"
 MODEL_VERSION = 2
 
 
+#: The unit-scaling rule's consistency factor c (module docstring): a DOF is learned unscaled
+#: when its demos' excursions agree better unscaled, CV(E) < c CV(E / |A|).
+DEFAULT_AMPLITUDE_CONSISTENCY = 1.0
+
+
 def unit_scaling_mask(demos: DemoSet, threshold: float, ratio: float,
                       consistency: float = 0.0) -> np.ndarray:
     """DOFs that fall under the unit-scaling rule (see the module docstring): (n_dof,) bool.
@@ -158,7 +165,7 @@ class DMPModel:
     def __init__(self, *, l1: float = 25.0, l2: float = 10.0, alpha1: float = 8.0,
                  alpha2: float = 8.0, amplitude_threshold: float = 1e-3,
                  amplitude_ratio: float = 0.2, terminal_correction: bool = True,
-                 amplitude_consistency: float = 0.5) -> None:
+                 amplitude_consistency: float = DEFAULT_AMPLITUDE_CONSISTENCY) -> None:
         self.l1 = l1
         self.l2 = l2
         self.alpha1 = alpha1
@@ -448,7 +455,8 @@ class GMMDMP(DMPModel):
                  max_iter: int = 500, n_init: int = 1, random_state: int = 0, l1: float = 25.0, l2: float = 10.0,
                  alpha1: float = 8.0, alpha2: float = 8.0,
                  amplitude_threshold: float = 1e-3, amplitude_ratio: float = 0.2,
-                 terminal_correction: bool = True, amplitude_consistency: float = 0.5) -> None:
+                 terminal_correction: bool = True,
+                 amplitude_consistency: float = DEFAULT_AMPLITUDE_CONSISTENCY) -> None:
         super().__init__(l1=l1, l2=l2, alpha1=alpha1, alpha2=alpha2,
                          amplitude_threshold=amplitude_threshold,
                          amplitude_ratio=amplitude_ratio,
@@ -609,7 +617,8 @@ class LWRDMP(DMPModel):
     def __init__(self, n_basis: int = 50, *, width: float = 2.0, l1: float = 25.0,
                  l2: float = 10.0, alpha1: float = 8.0, alpha2: float = 8.0,
                  amplitude_threshold: float = 1e-3, amplitude_ratio: float = 0.2,
-                 terminal_correction: bool = True, amplitude_consistency: float = 0.5) -> None:
+                 terminal_correction: bool = True,
+                 amplitude_consistency: float = DEFAULT_AMPLITUDE_CONSISTENCY) -> None:
         super().__init__(l1=l1, l2=l2, alpha1=alpha1, alpha2=alpha2,
                          amplitude_threshold=amplitude_threshold,
                          amplitude_ratio=amplitude_ratio,

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from dmp_pipeline import DemoSet, InvalidInputError, Trajectory
-from dmp_pipeline.demos import DEMOSET_FORMAT
+from dmp_pipeline.demos import DEMOSET_FORMAT, MIN_WINDOW_FRACTION
 from dmp_pipeline.npz_format import save_npz_atomic
 from envs.robot import ARM_JOINT_SHORT_NAMES
 
@@ -390,7 +390,9 @@ def test_default_smoothing_is_chosen_from_the_data(noise, rate):
 
 def test_more_noise_gets_a_wider_window_and_clean_data_the_floor():
     """GCV alone (min_window_fraction=0) gives clean data the narrowest window and widens it with
-    the noise; the default floor, 5 % of the samples (11 of 201), is the least any demo gets."""
+    the noise; the default floor, 7 % of the samples (14.07 of 201, rounded up to the odd 15),
+    is the least any demo gets."""
+    assert MIN_WINDOW_FRACTION == 0.07
     def window(noise: float, **kwargs) -> int:
         demos = DemoSet([noisy_sine(noise, dt=0.01)[0]], [noisy_sine(noise, dt=0.01)[1]], **kwargs)
         return int(demos.smoothing_report()["window"][0, 0])
@@ -398,7 +400,7 @@ def test_more_noise_gets_a_wider_window_and_clean_data_the_floor():
     alone = [window(noise, min_window_fraction=0.0) for noise in (0.0, 1e-4, 1e-3, 1e-2)]
     assert alone[0] == 5 and alone == sorted(alone) and alone[-1] > alone[1]
     floored = [window(noise) for noise in (0.0, 1e-4, 1e-3, 1e-2)]
-    assert floored == [max(11, w) for w in alone]
+    assert floored == [max(15, w) for w in alone]
     assert window(0.0, min_window_fraction=0.2) == 41
     with pytest.raises(InvalidInputError, match="min_window_fraction"):
         DemoSet([np.arange(10.0)], [np.arange(10.0)], min_window_fraction=1.5)

@@ -272,3 +272,54 @@ def test_a_bic_choice_at_the_cap_is_warned_about():
     with warnings.catch_warnings():
         warnings.simplefilter("error", ModelSelectionWarning)
         assert not GMMDMP(max_components=40, bic_patience=3).fit(demos).bic_at_cap_.any()
+
+
+def reference_em_step(X, weights, means, covariances, reg_covar):
+    """One EM iteration in float64 with scipy's densities and a per-sample log-sum-exp."""
+    from scipy.special import logsumexp
+    log_weighted = np.stack([np.log(w) + multivariate_normal(m, c).logpdf(X)
+                             for w, m, c in zip(weights, means, covariances, strict=True)])
+    responsibilities = np.exp(log_weighted - logsumexp(log_weighted, axis=0))
+    nk = responsibilities.sum(axis=1)
+    new_means = responsibilities @ X / nk[:, None]
+    new_covs = np.stack([(r[:, None] * (X - m)).T @ (X - m) / n
+                         for r, m, n in zip(responsibilities, new_means, nk, strict=True)])
+    new_covs[:, 0, 0] += reg_covar
+    new_covs[:, 1, 1] += reg_covar
+    return nk / nk.sum(), new_means, new_covs
+
+
+def test_em_step_matches_float64_reference_also_for_samples_far_from_every_component():
+    """The float32 E-step with one scalar shift must give the exact step of eqs. (15).
+
+    The four outliers sit ~100 standard deviations from both components: their shifted
+    float32 densities underflow to zero for every component, so em() must take its
+    float64 path for them instead of dividing by a zero normaliser.
+    """
+    rng = np.random.default_rng(5)
+    X = np.concatenate([rng.normal([0.0, 0.0], 0.1, size=(200, 2)),
+                        rng.normal([1.0, 0.5], 0.1, size=(200, 2)),
+                        [[10.0, 10.0], [-9.0, 8.0], [12.0, -10.0], [-11.0, -11.0]]])
+    start = (np.array([0.5, 0.5]), np.array([[0.0, 0.0], [1.0, 0.5]]),
+             np.tile(np.eye(2) * 0.01, (2, 1, 1)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", gmm.ConvergenceWarning)
+        one_step = gmm.em(X, *start, reg_covar=1e-6, max_iter=1)
+    weights, means, covs = reference_em_step(X, *start, reg_covar=1e-6)
+    np.testing.assert_allclose(one_step.weights, weights, rtol=1e-5)
+    np.testing.assert_allclose(one_step.means, means, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(one_step.covariances, covs, rtol=1e-4, atol=1e-6)
+    assert np.isfinite(one_step.log_likelihood)
+
+
+def test_kmeans_tolerance_zero_runs_lloyd_to_its_fixed_point():
+    """tol=0: every point is assigned to its nearest centre and every centre is its members' mean;
+    the default tol may stop earlier, but its centres are still the means of its labels."""
+    X = np.concatenate([three_blobs(4), np.random.default_rng(4).uniform(-3, 9, size=(300, 2))])
+    labels, centres = gmm.kmeans(X, 8, np.random.default_rng(1), tol=0.0)
+    nearest = np.argmin(((X[:, None, :] - centres[None]) ** 2).sum(axis=2), axis=1)
+    np.testing.assert_array_equal(labels, nearest)
+    for labels, centres in (gmm.kmeans(X, 8, np.random.default_rng(1), tol=0.0),
+                            gmm.kmeans(X, 8, np.random.default_rng(1))):
+        for k in range(8):
+            np.testing.assert_allclose(centres[k], X[labels == k].mean(axis=0), atol=1e-12)
