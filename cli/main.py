@@ -47,6 +47,8 @@ CONTEXT = {"help_option_names": ["-h", "--help"], "max_content_width": 100}
 #: module imports only click at start-up (tests/test_cli.py checks that they agree).
 DEFAULT_MAX_COMPONENTS = 30
 DEFAULT_BIC_PATIENCE = 3
+#: ``envs.tasks.pour.GOAL_CUP_METHODS`` (the first is the default), repeated for the same reason.
+GOAL_CUP_METHODS = ("ik", "s0")
 
 
 #: Set to 1 (or pass ``--debug``) to print the traceback of an internal error.
@@ -534,20 +536,34 @@ def fit(demos_path: Path, output: Path, method: str, max_components: int | None,
               "x,y,z in m for a task-space model).")
 @click.option("--goal-xyz", metavar="X,Y,Z", help="Move the tool point to x, y, z (m, base frame), keeping "
               "the demonstrated goal's orientation (IK).")
-@click.option("--goal-cup", metavar="X,Y,Z", help="Pouring: turn the final pose about the s0 axis to face "
-              "a cup at x, y, z (m).")
+@click.option("--goal-cup", metavar="X,Y,Z", help="Pouring: pour into a cup at x, y, z (m, on the table): "
+              "the container keeps its demonstrated pose relative to the cup (see --goal-cup-method).")
+@click.option("--goal-cup-method", type=click.Choice(GOAL_CUP_METHODS), default=None,
+              help="How --goal-cup moves the goal: ik (default) carries the container's pose over to the "
+                   "cup, turned with the cup's azimuth about the s0 axis, and solves the joints by IK; "
+                   "s0 turns joint s0 only (exact only for cups at the demonstrated distance from the s0 axis).")
+@click.option("--move-to", metavar="X,Y", help="Task-space model: move the learned motion rigidly so that "
+              "its start is at x, y (m, base frame; z unchanged), keeping its shape.")
+@click.option("--heading-deg", type=float, metavar="DEG", help="Task-space model: turn the learned motion about "
+              "the vertical so that its start-to-goal direction is DEG degrees counter-clockwise from base +x "
+              "(the drawing's is 90, +y), keeping its shape.")
 @click.option("--duration", type=float, callback=lambda ctx, param, value: _duration(value), metavar="SECONDS",
               help="New duration (s, 0.1 to 3600: cli.stages.MIN_DURATION, MAX_DURATION); default the "
                    "demonstrations' mean.")
 @common_options
 def retarget(model_path: Path, output: Path, start: str | None, goal: str | None, goal_xyz: str | None,
-             goal_cup: str | None, duration: float | None, quiet: bool, as_json: bool, rerun_path: Path | None,
-             spawn: bool) -> None:
+             goal_cup: str | None, goal_cup_method: str | None, move_to: str | None, heading_deg: float | None,
+             duration: float | None, quiet: bool, as_json: bool, rerun_path: Path | None, spawn: bool) -> None:
     """Generate a motion from MODEL with a new start, goal and/or duration.
 
     The DMP scales the learned shape in space (new start and goal) and time (new duration).
     With no option it reproduces the demonstrations (their mean start, goal and duration).
     A task-space model's motion is turned into joint angles by IK (gripper down).
+
+    To draw elsewhere on the paper, --move-to and --heading-deg move a task-space motion
+    rigidly (turned about the vertical through its start, then shifted): a DMP per coordinate
+    scales each axis separately and cannot turn a shape. Give the drawing's env the same place
+    (--env-option target_start=X,Y --env-option target_heading_deg=DEG).
 
     Reads: MODEL (from fit). Writes: OUTPUT (traj.npz), a joint reference for track; --rerun.
 
@@ -555,6 +571,8 @@ def retarget(model_path: Path, output: Path, start: str | None, goal: str | None
     Examples:
         baxter-lfd retarget model.npz -o traj.npz
         baxter-lfd retarget model.npz -o traj.npz --goal-xyz 0.75,0.10,-0.05 --duration 6
+        baxter-lfd retarget model.npz -o traj.npz --goal-cup 0.915,0.186,-0.22
+        baxter-lfd retarget draw-model.npz -o traj.npz --move-to 0.58,0.17 --heading-deg 45
     """
     from . import stages
 
@@ -563,7 +581,8 @@ def retarget(model_path: Path, output: Path, start: str | None, goal: str | None
     n = model.n_dof_
     kwargs = {"start": parse_numbers("--start", start, n), "goal": parse_numbers("--goal", goal, n),
               "goal_xyz": parse_numbers("--goal-xyz", goal_xyz, 3),
-              "goal_cup": parse_numbers("--goal-cup", goal_cup, 3),
+              "goal_cup": parse_numbers("--goal-cup", goal_cup, 3), "goal_cup_method": goal_cup_method,
+              "move_to": parse_numbers("--move-to", move_to, 2), "heading_deg": heading_deg,
               "duration": duration}
     reporter = _reporter(quiet)
     reporter.stage("retarget: rollout" + (" and IK" if model.space_ == "task" else ""))
@@ -673,10 +692,10 @@ def run(scenario: str | None, runs_dir: Path, overrides: tuple[str, ...], quiet:
     """Run a scenario end to end: capture -> fit -> retarget -> track, and check the results.
 
     SCENARIO is a .toml file or the name of a bundled one (pour, pour_other_cup, pour_noisy, draw_sine,
-    draw_noisy, circle_payload); default: pour. Every run gets its own directory RUNS_DIR/<name>-<time>/
-    with the demonstrations, the model, the trajectories, the tracking series, metrics.json,
-    run.rrd and manifest.json (versions, seeds, every parameter). Exit code 1 if a check
-    of the scenario fails.
+    draw_noisy, draw_moved, circle_payload); default: pour. Every run gets its own directory
+    RUNS_DIR/<name>-<time>/ with the demonstrations, the model, the trajectories, the tracking
+    series, metrics.json, run.rrd and manifest.json (versions, seeds, every parameter). Exit
+    code 1 if a check of the scenario fails.
 
     Reads: SCENARIO (scenarios/*.toml). Writes: RUNS_DIR/<name>-<time>/, --rerun.
 

@@ -64,6 +64,8 @@ if TYPE_CHECKING:                                   # matplotlib is optional
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
+    from envs.tasks.draw import TargetPlacement
+
 __all__ = ["RunContents", "load_run", "make_report"]
 
 MATPLOTLIB_HINT = "baxter-lfd report needs matplotlib: pip install 'baxter-lfd[plots]'"
@@ -498,13 +500,26 @@ def _ink_cases(run: RunContents) -> dict[str, np.ndarray]:
     return {case: ink for case, ink in inks.items() if len(ink)}
 
 
+def _case_target(run: RunContents, case: str) -> TargetPlacement:
+    """The target curve a drawing case was measured against: ``metrics.json``'s ``target_start``
+    and ``target_heading_deg`` (the default curve where they are not recorded or unreadable)."""
+    from envs.tasks.draw import DEFAULT_PLACEMENT, TargetPlacement
+
+    task = run.case_summary(case).get("task", {})
+    start, heading = task.get("target_start"), task.get("target_heading_deg")
+    try:
+        return TargetPlacement((float(start[0]), float(start[1])), float(heading))
+    except (TypeError, ValueError, IndexError, KeyError):
+        return DEFAULT_PLACEMENT
+
+
 def _ink_error(run: RunContents, case: str, ink: np.ndarray) -> float:
-    """Mean distance (m) of a case's ink to the target: ``metrics.json``'s ``ink_error`` if recorded,
-    else computed from the ink."""
+    """Mean distance (m) of a case's ink to its target: ``metrics.json``'s ``ink_error`` if recorded,
+    else computed from the ink (against :func:`_case_target`)."""
     from envs.tasks.draw import curve_error
 
     value = run.case_summary(case).get("task", {}).get("ink_error")
-    return float(value) if isinstance(value, (int, float)) else curve_error(ink)
+    return float(value) if isinstance(value, (int, float)) else curve_error(ink, _case_target(run, case))
 
 
 def _draw_paper(ax: Axes) -> tuple[Any, Any]:
@@ -526,19 +541,47 @@ def _draw_paper(ax: Axes) -> tuple[Any, Any]:
     return sheet, ideal
 
 
-def _deviation_mm(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """y (m) and x - x_target(y) (mm) of points (n, 2 or 3) within the target's y range."""
+def _deviation_mm(xy: np.ndarray, target: TargetPlacement | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """y (m) and x - x_target(y) (mm) of points (n, 2 or 3) within the target's y range; points
+    drawn for a moved ``target`` are first moved back with it (so y runs along its chord)."""
     from envs.tasks.draw import TARGET_Y_END, TARGET_Y_START, target_x
 
+    if target is not None:
+        xy = target.move.inverse().apply(xy)
     inside = (xy[:, 1] >= TARGET_Y_START) & (xy[:, 1] <= TARGET_Y_END)
     return xy[inside, 1], 1e3 * (xy[inside, 0] - target_x(xy[inside, 1]))
+
+
+#: Share of its target an ink must cover to be shown in the deviation panel (assumption: an ink that
+#: covers less than half of its curve, e.g. a reproduction drawn against a moved target, does not
+#: draw it; its deviation, tens of mm, would only squash the others').
+MIN_DEVIATION_COVERAGE = 0.5
+
+
+def _draws_its_target(run: RunContents, case: str) -> bool:
+    """Whether a case's ink covers at least :data:`MIN_DEVIATION_COVERAGE` of its target (True
+    where the coverage is not recorded)."""
+    share = run.case_summary(case).get("task", {}).get("ink_coverage")
+    return not isinstance(share, (int, float)) or share >= MIN_DEVIATION_COVERAGE
+
+
+def _draw_moved_target(ax: Axes, target: TargetPlacement) -> None:
+    """A moved target curve (dotted) on an (y, x) axis (m), labelled with its placement."""
+    from envs.tasks.draw import target_curve
+
+    curve = target_curve(600, target)
+    ax.plot(curve[:, 1], curve[:, 0], color="0.2", linestyle=":", linewidth=1.2, zorder=2,
+            label=f"moved target ({target.describe()})")
 
 
 def fig_drawing(canvas: _Canvas, run: RunContents, reproduction: Trajectory | None) -> Figure:
     """Fig. 15 (and 13b): (a) the demonstrations' tool paths and the reproduction over the
     paper and the ideal sinusoid, (b) the ink trace(s), both in the x-y plane (m, base frame,
-    y across); (c) each one's deviation x - x_target(y) (mm) against y (m). Legends give the
-    mean distance (mm) to the target curve."""
+    y across), with each case's target where it was moved (``target_start``,
+    ``target_heading_deg``; dotted); (c) each one's deviation x - x_target(y) (mm) against y (m),
+    an ink drawn for a moved target first moved back with it (inks that cover less than
+    :data:`MIN_DEVIATION_COVERAGE` of their target are left out). Legends give the mean distance
+    (mm) to each one's target curve."""
     from envs.tasks.draw import path_error
 
     demos = run.demos
@@ -563,15 +606,24 @@ def fig_drawing(canvas: _Canvas, run: RunContents, reproduction: Trajectory | No
         ax_a.plot(reproduction.q[:, 1], reproduction.q[:, 0], color=_REPRODUCTION_TASK_COLOUR, linewidth=2.0,
                   label=label, zorder=4)
         ax_c.plot(*_deviation_mm(reproduction.q), color=_REPRODUCTION_TASK_COLOUR, linewidth=2.4, label=label)
+    moved_targets: list[TargetPlacement] = []
     for k, (case, ink) in enumerate(inks.items()):
         label = f"ink ({case}): mean distance {1e3 * _ink_error(run, case, ink):.2f} mm"
         colour = _INK_COLOUR if k == 0 else _OTHER_COLOURS[k % len(_OTHER_COLOURS)]
         ax_b.plot(ink[:, 1], ink[:, 0], color=colour, linewidth=1.4, label=label, zorder=4)
-        ax_c.plot(*_deviation_mm(ink), color=colour, linewidth=1.2, linestyle="-", alpha=0.85, label=label)
+        target = _case_target(run, case)
+        if not target.is_default and target not in moved_targets:
+            moved_targets.append(target)
+            _draw_moved_target(ax_b, target)
+        if _draws_its_target(run, case):
+            ax_c.plot(*_deviation_mm(ink, target), color=colour, linewidth=1.2, linestyle="-", alpha=0.85,
+                      label=label)
     ax_c.axhline(0.0, color="0.2", linestyle="--", linewidth=1.0, label="ideal sinusoid")
     _style(ax_a, "(a) demonstrations and reproduction (tool point)", "y (m)", "x (m)")
     _style(ax_b, "(b) result of drawing (ink)", "y (m)", "x (m)")
-    _style(ax_c, "(c) deviation from the ideal sinusoid", "y (m)", "x − x_target(y) (mm)")
+    _style(ax_c, "(c) deviation from the ideal sinusoid" + (" (moved targets: in the curve's frame)"
+                                                             if moved_targets else ""),
+           "y (m)", "x − x_target(y) (mm)")
     for ax in (ax_a, ax_b):
         ax.legend(loc="lower center", fontsize=_LEGEND_SIZE, framealpha=0.85)
     ax_c.legend(loc="upper left", fontsize=_LEGEND_SIZE, framealpha=0.85, ncol=2)

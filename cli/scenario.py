@@ -40,8 +40,20 @@ Schema (every table and key; defaults in brackets)::
     goal = [q1, ..., q7]           # goal in the model's space (7 joints, rad; draw from simulated or
                                    # lasa demos: x, y, z in m), or
     goal_xyz = [x, y, z]           # tool-point goal (m, base frame; IK keeps the demo goal's orientation), or
-    goal_cup = [x, y, z]           # pour: the final pose turned about the s0 axis to face a cup there
-                                   # (m; the cup must stand on the table)
+    goal_cup = [x, y, z]           # pour: pour into a cup there (m; the cup must stand on the table)
+    goal_cup_method = "ik"         # "ik" | "s0" ["ik"] (with goal_cup only): "ik" carries the container's
+                                   # demonstrated pose relative to the cup over to the new cup (turned
+                                   # with the cup's azimuth about the s0 axis) and solves the joints by
+                                   # IK; "s0" turns joint s0 only (exact at the demonstrated distance
+                                   # from the s0 axis only)
+    move_to = [x, y]               # draw from simulated or lasa demos (task space) only, optional: move
+                                   # the learned motion rigidly so that its start lands at x, y (m, base
+                                   # frame; z unchanged) ...
+    heading_deg = 45.0             # ... and/or turn it about the vertical so that its start-to-goal
+                                   # direction points this way (deg in [-360, 360], counter-clockwise from
+                                   # base +x seen from above; the drawing's is 90, +y). The shape stays the
+                                   # learned one (a new start and goal alone stretch each axis instead);
+                                   # a start or goal given as well is in the base frame
     start = [q1, ..., q7]          # optional new start (the model's space)
     duration = 5.0                 # optional new duration (s, 0.1..3600: validation.MAX_DURATION)
 
@@ -53,12 +65,16 @@ Schema (every table and key; defaults in brackets)::
     payload = 0.94                 # kg, 0..10: envs.base.MAX_PAYLOAD_MASS [the environment's default]
     duration = 20.0                # s, 0.1..3600 [the trajectory's duration + the task's settle time;
                                    # env-default: 20]
-    env_options = { cup_pos = [0.779, 0.019, -0.22] }   # reset options [none]
+    env_options = { cup_pos = [0.779, 0.019, -0.22] }   # reset options [none]; BaxterDraw-v0:
+                                   # target_start = [x, y] (m) and target_heading_deg (deg) place the
+                                   # target curve on the paper (envs.tasks.draw.DrawTask)
     [cases.expect]                 # checks (all optional)
     poured_min = 0.9               # poured share >= (pour)
     within_band = true             # every |e| <= delta_inf after the first 4 s (the paper's claim;
                                    # needs a case longer than 4 s)
-    ink_error_below_demos = true   # ink trace closer to the sinusoid than the demos on average (draw)
+    ink_error_below_demos = true   # ink trace closer to the sinusoid than the demos on average (draw;
+                                   # the ink against the case's target curve, each demo against the
+                                   # default curve it was drawn for)
     smoother_than_demos = true     # lower mean squared jerk of the drawn path than the demos (draw)
 
 Overrides (``baxter-lfd run --set KEY=VALUE``): a dotted key (``capture.n_demos``,
@@ -98,7 +114,8 @@ _NAME = re.compile(r"^[a-z0-9][a-z0-9_-]*$")
 _TOP = ("name", "description", "task", "seed", "capture", "fit", "retarget", "cases")
 _CAPTURE = ("source", "n_demos", "files", "arm", "shape", "sensor_noise")
 _FIT = ("method", "max_components", "bic_patience", "n_components", "n_init", "n_basis", "smoothing")
-_RETARGET = ("name", "goal", "goal_xyz", "goal_cup", "start", "duration")
+_RETARGET = ("name", "goal", "goal_xyz", "goal_cup", "goal_cup_method", "move_to", "heading_deg", "start",
+             "duration")
 _CASE = ("name", "trajectory", "env", "controller", "payload", "duration", "env_options", "expect")
 _EXPECT = ("poured_min", "within_band", "ink_error_below_demos", "smoother_than_demos")
 
@@ -272,6 +289,14 @@ def _retarget(check: _Checker, index: int, raw: object, task: str, n_model: int)
         except OptionError as exc:
             reason = str(exc).replace("option 'cup_pos': ", "").replace("option 'cup_pos' ", "")
             check.fail(f"{key}.goal_cup", reason)
+    if "goal_cup_method" in table:
+        if "goal_cup" not in table:
+            check.fail(f"{key}.goal_cup_method", "needs goal_cup")
+        from envs.tasks.pour import GOAL_CUP_METHODS
+
+        out["goal_cup_method"] = check.string(f"{key}.goal_cup_method", table["goal_cup_method"],
+                                              list(GOAL_CUP_METHODS))
+    _placement(check, key, table, out, n_model)
     if "start" in table:
         out["start"] = check.vector(f"{key}.start", table["start"], n_model)
     if n_model == 7:                                           # joint angles: within the joint limits
@@ -286,6 +311,21 @@ def _retarget(check: _Checker, index: int, raw: object, task: str, n_model: int)
     if "duration" in table:
         out["duration"] = check.number(f"{key}.duration", table["duration"], MIN_DURATION, MAX_DURATION)
     return out
+
+
+def _placement(check: _Checker, key: str, table: Mapping[str, Any], out: dict[str, Any], n_model: int) -> None:
+    """A retarget's ``move_to`` ([x, y] m) and ``heading_deg`` (deg in [-360, 360]) into ``out``:
+    task-space (x, y, z) models only."""
+    from .stages import MAX_HEADING_DEG
+
+    for name in ("move_to", "heading_deg"):
+        if name in table and n_model != 3:
+            check.fail(f"{key}.{name}", "places a task-space drawing motion (task draw, source simulated or lasa)")
+    if "move_to" in table:
+        out["move_to"] = check.vector(f"{key}.move_to", table["move_to"], 2)
+    if "heading_deg" in table:
+        out["heading_deg"] = check.number(f"{key}.heading_deg", table["heading_deg"], -MAX_HEADING_DEG,
+                                          MAX_HEADING_DEG)
 
 
 def _case(check: _Checker, index: int, raw: object, task: str, trajectories: Sequence[str],

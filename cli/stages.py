@@ -29,10 +29,11 @@ from dmp_pipeline.demos import smoothing_summary
 from dmp_pipeline.errors import InvalidInputError
 from dmp_pipeline.models import DEFAULT_BIC_PATIENCE, DEFAULT_MAX_COMPONENTS, DMPModel
 from dmp_pipeline.validation import MAX_DURATION as MAX_DURATION
-from dmp_pipeline.validation import check_duration, check_int, check_number, check_vector
+from dmp_pipeline.validation import check_choice, check_duration, check_int, check_number, check_vector
 
 if TYPE_CHECKING:
     from envs.evaluate import TrackingResult
+    from envs.tasks.draw import PlanarMove
 
 #: Sample interval of generated trajectories (s): the environments' 1 kHz control step.
 TRAJECTORY_DT = 0.001
@@ -293,6 +294,106 @@ def joint_goal_for_xyz(model: DMPModel, xyz: Sequence[float]) -> np.ndarray:
     return solution.qpos
 
 
+def joint_goal_for_cup(model: DMPModel, cup_pos: Sequence[float], method: str | None = None) -> np.ndarray:
+    """Joint goal (7,) rad pouring into a cup at ``cup_pos`` (m, base frame, on the table), from
+    the model's (demonstrated) goal, by ``method`` (:data:`envs.tasks.pour.GOAL_CUP_METHODS`;
+    None: ``"ik"``, :func:`envs.tasks.pour.retarget_pour_goal`)."""
+    from envs.base import OptionError
+    from envs.tasks.pour import (
+        DEFAULT_GOAL_CUP_METHOD,
+        GOAL_CUP_METHODS,
+        UnreachableCupError,
+        retarget_pour_goal,
+        validate_cup_pos,
+    )
+
+    method = check_choice("goal-cup-method", DEFAULT_GOAL_CUP_METHOD if method is None else method,
+                          GOAL_CUP_METHODS, error=StageError)
+    try:
+        cup = validate_cup_pos(_vector("goal-cup", cup_pos, 3))
+    except OptionError as exc:
+        raise StageError(str(exc).replace("option 'cup_pos'", "goal-cup")) from None
+    try:
+        return retarget_pour_goal(model.goal_, cup, method=method, model=robot_model())
+    except UnreachableCupError as exc:
+        raise StageError(f"goal-cup: {exc}") from None
+
+
+#: Shortest start-to-goal distance in x-y (m) from which a task-space motion has a heading
+#: (``heading_deg``): below it the direction is the demonstrations' noise (assumption: 1 mm, 0.5 %
+#: of the drawing's 0.20 m chord).
+MIN_HEADING_CHORD = 1e-3
+#: Largest |heading_deg| accepted (deg); any direction is within one turn. The same bound as the
+#: drawing task's ``target_heading_deg`` (envs.tasks.draw.MAX_HEADING_DEG, repeated: this module
+#: imports the environments only inside functions; tests/test_draw_moved.py checks they agree).
+MAX_HEADING_DEG = 360.0
+
+
+def demonstrated_heading(model: DMPModel) -> float:
+    """The task-space model's heading (rad, counter-clockwise from base +x seen from above): the
+    direction of its demonstrated goal from its demonstrated start in x-y,
+    ``atan2(g0_y - s0_y, g0_x - s0_x)``. :class:`StageError` when they are less than
+    :data:`MIN_HEADING_CHORD` apart (a closed shape has no heading)."""
+    chord = np.asarray(model.goal_[:2], dtype=float) - np.asarray(model.start_[:2], dtype=float)
+    if np.hypot(*chord) < MIN_HEADING_CHORD:
+        raise StageError(f"heading-deg: the model's demonstrated goal is {1e3 * np.hypot(*chord):.2f} mm from its "
+                         f"start in x-y (less than {1e3 * MIN_HEADING_CHORD:g} mm), so the motion has no heading "
+                         f"to turn; use move-to alone")
+    return float(np.arctan2(chord[1], chord[0]))
+
+
+def placement_move(model: DMPModel, move_to: Sequence[float] | None = None,
+                   heading_deg: float | None = None) -> PlanarMove:
+    """The rigid move (:class:`envs.tasks.draw.PlanarMove`) that places a task-space model's
+    learned motion at ``move_to`` (x, y m; None: where it was) heading ``heading_deg`` (deg,
+    counter-clockwise from base +x seen from above; None: as demonstrated).
+
+    With the demonstrated start s0 and heading h0 (:func:`demonstrated_heading`)::
+
+        M(p) = R(theta) (p - s0) + m,   theta = radians(heading_deg) - h0,   m = move_to
+
+    in x and y (z unchanged): the motion turns about the vertical through its start, which then
+    lands on ``move_to``, and the start-to-goal direction becomes ``heading_deg``.
+    """
+    from envs.tasks.draw import PlanarMove
+
+    pivot = np.asarray(model.start_[:2], dtype=float)
+    to = pivot if move_to is None else _vector("move-to", move_to, 2)
+    angle = 0.0
+    if heading_deg is not None:
+        heading = check_number("heading-deg", heading_deg, minimum=-MAX_HEADING_DEG, maximum=MAX_HEADING_DEG,
+                               unit="deg", error=StageError)
+        angle = float(np.radians(heading)) - demonstrated_heading(model)
+    return PlanarMove(angle, (float(pivot[0]), float(pivot[1])), (float(to[0]), float(to[1])))
+
+
+def moved_rollout(model: DMPModel, move: PlanarMove, *, start: np.ndarray | None = None,
+                  goal: np.ndarray | None = None, duration: float | None = None,
+                  dt: float = TRAJECTORY_DT) -> Trajectory:
+    """A task-space model's rollout moved rigidly by ``move`` (:class:`envs.tasks.draw.PlanarMove`).
+
+    A DMP per coordinate moves start and goal by scaling each axis by (g - s) / (g0 - s0) (or not
+    at all, for a DOF in ``unit_scaling_``): it cannot turn a shape. A drawing along y has
+    g0_x - s0_x of about 0, so its x is either stretched by an arbitrary factor or, learned
+    unscaled, keeps its offsets while the chord turns, a sheared curve (the simulated drawing
+    model moved to draw_moved's target by start and goal alone rolls out 6.2 mm from it on
+    average, moved rigidly 0.33 mm). So the DMP is rolled out in the demonstrated frame,
+    with the new ``start``/``goal`` (x, y, z m, base frame; None: the model's own, moved) mapped
+    back, and the result is moved::
+
+        x(t) = DMP rollout from M^-1(start) to M^-1(goal)        (demonstrated frame)
+        x'(t) = M(x(t)),  xd'(t) = R xd(t),  xdd'(t) = R xdd(t)   (R: M's rotation; z unchanged)
+
+    so the rollout starts at ``start``, ends at ``goal``, and (without them) is the
+    reproduction's shape, turned and shifted. Returns the moved :class:`Trajectory` (T, 3).
+    """
+    back = move.inverse()
+    demonstrated = model.rollout(start=None if start is None else back.apply(start),
+                                 goal=None if goal is None else back.apply(goal), duration=duration, dt=dt)
+    return Trajectory(demonstrated.t, move.apply(demonstrated.q), move.rotate(demonstrated.qd),
+                      move.rotate(demonstrated.qdd), names=demonstrated.names, space=demonstrated.space)
+
+
 #: Shortest motion a retarget may ask for (s): a DMP rollout is defined for any duration, but
 #: a motion shorter than this cannot be tracked by a 7-joint arm at 1 kHz. The longest is the
 #: model's own cap, :data:`dmp_pipeline.validation.MAX_DURATION` (3600 s), re-exported here as
@@ -347,17 +448,30 @@ def check_joint_velocities(name: str, qd: np.ndarray, t: np.ndarray) -> None:
 
 def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Sequence[float] | None = None,
              goal_xyz: Sequence[float] | None = None, goal_cup: Sequence[float] | None = None,
-             duration: float | None = None, ik_env: str = "BaxterDraw-v0") -> Reference:
+             goal_cup_method: str | None = None, move_to: Sequence[float] | None = None,
+             heading_deg: float | None = None, duration: float | None = None,
+             ik_env: str = "BaxterDraw-v0") -> Reference:
     """Roll the model out with a new start, goal and/or duration (eqs. 1-5: spatial and
     temporal scaling) and return the motion and its joint reference.
 
     Goals: ``goal`` in the model's space (7 rad or x, y, z m); ``goal_xyz`` (m) the tool-point
     goal (joint-space models: IK with the demonstrated goal's orientation; task-space models:
-    the goal itself); ``goal_cup`` (m, pour): the demonstrated final pose turned about the s0
-    axis to face a cup there (:func:`envs.tasks.pour.retarget_goal`; the cup must stand on the
-    table). A task-space motion is turned into joints by IK in ``ik_env``'s model (gripper
-    down). Joint goals, starts and the whole joint motion must lie within Baxter's joint
-    limits; the duration must be in [:data:`MIN_DURATION`, :data:`MAX_DURATION`] s.
+    the goal itself); ``goal_cup`` (m, pour): a goal that pours into a cup there (the cup must
+    stand on the table), by ``goal_cup_method`` (:data:`envs.tasks.pour.GOAL_CUP_METHODS`,
+    default ``"ik"``: the container's demonstrated pose relative to the cup carried over to the
+    new cup and solved by IK, :func:`envs.tasks.pour.retarget_goal_ik`; ``"s0"``: the
+    demonstrated final pose turned about the s0 axis, :func:`envs.tasks.pour.retarget_goal`).
+    A task-space motion is turned into joints by IK in ``ik_env``'s model (gripper down).
+    Joint goals, starts and the whole joint motion must lie within Baxter's joint limits; the
+    duration must be in [:data:`MIN_DURATION`, :data:`MAX_DURATION`] s.
+
+    Placing a task-space motion elsewhere (e.g. the drawing on another part of the paper):
+    ``move_to`` (x, y m) puts the learned motion's start there and ``heading_deg`` (deg,
+    counter-clockwise from base +x seen from above; the drawing's 90 is +y) turns its
+    start-to-goal direction to that heading, about the vertical (:func:`placement_move`); the
+    motion is moved rigidly, so its shape stays the learned one (:func:`moved_rollout`; a new
+    start and goal alone would scale or shear each axis instead). ``start`` and ``goal``/``goal_xyz``
+    may still be given (base frame; they are mapped back into the demonstrated frame).
     """
     n = model.n_dof_
     task = model.space_ == "task"
@@ -371,20 +485,19 @@ def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Seq
              if value is not None]
     if len(given) > 1:
         raise StageError(f"give one goal, not {' and '.join(given)}")
+    if goal_cup_method is not None and goal_cup is None:
+        raise StageError("goal-cup-method needs goal-cup")
+    placed = move_to is not None or heading_deg is not None
+    if placed and not task:
+        raise StageError("move-to and heading-deg place a task-space motion (x, y, z): the model is in joint "
+                         "space")
     new_goal = _vector("goal", goal, n)
     if goal_xyz is not None:
         new_goal = _vector("goal-xyz", goal_xyz, 3) if task else joint_goal_for_xyz(model, goal_xyz)
     if goal_cup is not None:
         if task:
             raise StageError("goal-cup needs a joint-space pouring model (7 joints)")
-        from envs.base import OptionError
-        from envs.tasks.pour import retarget_goal, validate_cup_pos
-
-        try:
-            cup = validate_cup_pos(_vector("goal-cup", goal_cup, 3))
-        except OptionError as exc:
-            raise StageError(str(exc).replace("option 'cup_pos'", "goal-cup")) from None
-        new_goal = retarget_goal(model.goal_, cup)
+        new_goal = joint_goal_for_cup(model, goal_cup, goal_cup_method)
     new_start = _vector("start", start, n)
     if not task:
         for name, value in (("start", new_start), ("goal", new_goal)):
@@ -392,7 +505,11 @@ def retarget(model: DMPModel, *, start: Sequence[float] | None = None, goal: Seq
                 check_joint_limits(name, value)
     if duration is not None:
         duration = check_duration("duration", duration, minimum=MIN_DURATION, error=StageError)
-    motion = model.rollout(start=new_start, goal=new_goal, duration=duration, dt=TRAJECTORY_DT)
+    if placed:
+        motion = moved_rollout(model, placement_move(model, move_to, heading_deg), start=new_start, goal=new_goal,
+                               duration=duration)
+    else:
+        motion = model.rollout(start=new_start, goal=new_goal, duration=duration, dt=TRAJECTORY_DT)
     if task:
         from envs.robot import UnreachableTargetError
         from envs.tasks.draw import task_to_joint_reference
@@ -456,7 +573,13 @@ def track(trajectory: Trajectory | None, env_id: str, *, controller: str = "rbfn
 
 
 def demo_draw_statistics(demos: DemoSet) -> dict[str, float]:
-    """Mean ink error (m) and mean squared jerk (m^2/s^6) of task-space drawing demonstrations."""
+    """Mean ink error (m) and mean squared jerk (m^2/s^6) of task-space drawing demonstrations.
+
+    The ink error of each demonstration is against the default target curve, the one it was drawn
+    for (:func:`envs.tasks.draw.path_error` without ``target``), also when a case draws a moved
+    target: the checks ask whether the robot draws its target better than the person drew theirs
+    (moving a demonstration onto another target would only add the move's own error).
+    """
     from envs.tasks.draw import mean_squared_jerk, path_error
 
     return {"demo_ink_error": float(np.mean([path_error(q) for q in demos.positions])),

@@ -13,8 +13,14 @@ class BaxterDrawEnv(BaxterEnv):
     (4,) float64: pen tip x, y, z (m, base frame) and touching (1.0 / 0.0). The reward has
     the terms ``coverage`` and ``stray`` (see :mod:`envs.tasks.draw`). At the episode's end
     ``info`` holds ``ink`` ((n, 2) m), ``ink_error`` (m), ``target_error`` (m),
-    ``ink_coverage``, ``ink_length`` (m), ``ink_strokes`` and ``max_depth`` (m).
+    ``ink_coverage``, ``ink_length`` (m), ``ink_strokes``, ``max_depth`` (m) and the target's
+    ``target_start`` ((2,) m) and ``target_heading_deg`` (deg).
     Payload default 0 kg (the 10 g pen is modelled as its own body).
+
+    Reset options of the task: ``target_start`` ((2,) m, default (0.65, 0.10)) and
+    ``target_heading_deg`` (deg, counter-clockwise from base +x, default 90) move the target
+    curve rigidly on the paper (it must stay on the sheet); the default reference still draws
+    the default curve (see :class:`envs.tasks.draw.DrawTask`).
 
     Parameters
     ----------

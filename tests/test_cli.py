@@ -119,10 +119,21 @@ def test_fit_text_output_is_a_table(pour_files, tmp_path):
 def test_retarget_moves_the_goal_to_face_the_other_cup(pour_files):
     model = DMPModel.load(pour_files["root"] / "model.npz")
     trajectory = Trajectory.load(pour_files["root"] / "traj.npz")
+    from envs.tasks.pour import OTHER_CUP, retarget_goal_ik
+
+    np.testing.assert_allclose(trajectory.q[-1], retarget_goal_ik(model.goal_, OTHER_CUP), atol=1e-9)
+    assert pour_files["retarget"]["duration"] == pytest.approx(model.duration_, abs=1e-3)
+
+
+def test_retarget_goal_cup_method_s0_turns_s0_only(pour_files, tmp_path):
     from envs.tasks.pour import OTHER_CUP, retarget_goal
 
+    model = DMPModel.load(pour_files["root"] / "model.npz")
+    result = invoke("retarget", str(pour_files["root"] / "model.npz"), "-o", str(tmp_path / "s0.npz"),
+                    "--goal-cup", "0.779,0.019,-0.22", "--goal-cup-method", "s0", "-q")
+    assert result.exit_code == 0, result.output
+    trajectory = Trajectory.load(tmp_path / "s0.npz")
     np.testing.assert_allclose(trajectory.q[-1], retarget_goal(model.goal_, OTHER_CUP), atol=1e-9)
-    assert pour_files["retarget"]["duration"] == pytest.approx(model.duration_, abs=1e-3)
 
 
 def test_retarget_with_a_cartesian_goal_and_a_new_duration(pour_files, tmp_path):
@@ -242,6 +253,13 @@ def test_error_cases_exit_2_with_one_line(pour_files, tmp_path):
          ("--goal has an empty value",)),
         (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--goal-cup", "5,5,-0.22"),
          ("goal-cup", "off the table")),
+        (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--goal-cup", "1.04,0.74,-0.22"),
+         ("goal-cup: the cup at (1.040, 0.740, -0.220) m is out of reach", "the arm reaches 0.745 m",
+          "position residual")),
+        (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--goal-cup-method", "s0"),
+         ("goal-cup-method needs goal-cup",)),
+        (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--goal-cup", "0.8,0.2,-0.22",
+          "--goal-cup-method", "xyz"), ("'xyz' is not one of",)),
         (("retarget", str(root / "model.npz"), "-o", str(tmp_path / "t.npz"), "--duration", "0.01"),
          ("--duration must be a positive number of s in [0.1, 3600], got 0.01",)),
         (("capture", "pour", "--from-lasa", "Sine", "-o", str(tmp_path / "d.npz")), ("use the draw task",)),
@@ -442,7 +460,8 @@ def test_fit_reports_the_smoothing_it_chose_and_can_fix_it(pour_files, tmp_path)
 
 
 def test_the_command_line_defaults_are_the_librarys():
-    """cli.main repeats the BIC defaults (it imports only click at start-up): they must agree."""
+    """cli.main repeats the BIC defaults and the goal-cup methods (it imports only click at start-up):
+    they must agree."""
     from cli import main
     from dmp_pipeline import models
 
@@ -450,3 +469,7 @@ def test_the_command_line_defaults_are_the_librarys():
                                                                         models.DEFAULT_BIC_PATIENCE)
     assert GMMDMP().max_components == models.DEFAULT_MAX_COMPONENTS
     assert GMMDMP().bic_patience == models.DEFAULT_BIC_PATIENCE
+    from envs.tasks import pour
+
+    assert main.GOAL_CUP_METHODS == pour.GOAL_CUP_METHODS
+    assert main.GOAL_CUP_METHODS[0] == pour.DEFAULT_GOAL_CUP_METHOD

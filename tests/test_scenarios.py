@@ -24,7 +24,7 @@ from cli.scenario import (
 from dmp_pipeline import DemoSet, Trajectory
 from dmp_pipeline.models import DEFAULT_MAX_COMPONENTS, DMPModel
 
-BUNDLED = ("pour", "pour_other_cup", "pour_noisy", "draw_sine", "draw_noisy", "circle_payload")
+BUNDLED = ("pour", "pour_other_cup", "pour_noisy", "draw_sine", "draw_noisy", "draw_moved", "circle_payload")
 
 
 def minimal(**changes) -> dict:
@@ -122,6 +122,17 @@ def test_defaults_are_filled_in():
     (minimal(capture={"sensor_noise": "low"}), "capture.sensor_noise: must be a number"),
     (minimal(task="draw", capture={"source": "lasa", "sensor_noise": 1e-3}),
      "capture.sensor_noise: applies to source = \"simulated\" only"),
+    (minimal(retarget=[{"name": "r", "move_to": [0.6, 0.2]}]),
+     "retarget[0].move_to: places a task-space drawing motion (task draw, source simulated or lasa)"),
+    (minimal(retarget=[{"name": "r", "heading_deg": 45.0}]), "retarget[0].heading_deg: places a task-space"),
+    (minimal(task="draw", retarget=[{"name": "r", "move_to": [0.6]}]),
+     "retarget[0].move_to: must be a list of 2 numbers, got 1 values"),
+    (minimal(task="draw", retarget=[{"name": "r", "move_to": [0.6, "y"]}]),
+     "retarget[0].move_to[1]: must be a number"),
+    (minimal(task="draw", retarget=[{"name": "r", "heading_deg": 400}]),
+     "retarget[0].heading_deg: must be in [-360, 360], got 400"),
+    (minimal(task="draw", retarget=[{"name": "r", "heading_deg": "north"}]),
+     "retarget[0].heading_deg: must be a number, got a string"),
 ])
 def test_invalid_scenarios_name_the_key(raw, message):
     with pytest.raises(ScenarioError) as info:
@@ -138,7 +149,7 @@ def test_bad_files(tmp_path):
     broken.write_text("name = \n")
     with pytest.raises(ScenarioError, match="not valid TOML"):
         load_scenario(broken)
-    bundled = "circle_payload, draw_noisy, draw_sine, pour, pour_noisy, pour_other_cup"
+    bundled = "circle_payload, draw_moved, draw_noisy, draw_sine, pour, pour_noisy, pour_other_cup"
     with pytest.raises(ScenarioError, match=f"bundled scenarios: {bundled}"):
         find_scenario("juggling")
     assert find_scenario(None).name == "pour.toml"
@@ -190,6 +201,17 @@ def test_environment_options_are_checked_before_any_work(tmp_path, options, mess
     with pytest.raises(ScenarioError) as info:
         run_scenario(scenario, tmp_path, scenario_file="s.toml")
     assert str(info.value).startswith("s.toml: ") and message in str(info.value)
+    assert not list(tmp_path.iterdir())                              # no run directory
+
+
+def test_a_drawing_target_off_the_paper_is_refused_before_any_work(tmp_path):
+    off_paper = {"target_start": [0.70, 0.15], "target_heading_deg": 30}
+    scenario = validate_scenario({"name": "off", "task": "draw", "cases": [
+        {"name": "a", "env": "BaxterDraw-v0", "env_options": off_paper}]})
+    with pytest.raises(ScenarioError) as info:
+        run_scenario(scenario, tmp_path, scenario_file="s.toml")
+    assert str(info.value).startswith("s.toml: cases[0].env_options: options 'target_start' = (0.7, 0.15) m and "
+                                      "'target_heading_deg' = 30: the target curve leaves the paper")
     assert not list(tmp_path.iterdir())                              # no run directory
 
 
@@ -295,6 +317,25 @@ def test_draw_sine_at_reduced_size(tmp_path):
     assert Trajectory.load(result["run_dir"] / references["reproduction"]).n_dof == 7
     series = artifacts.load_tracking(result["run_dir"] / result["manifest"]["artifacts"]["tracking"]["drawing"])
     assert series["ink"].shape[1] == 2 and len(series["ink"]) > 100
+
+
+def test_draw_moved_at_reduced_size(tmp_path):
+    """Three demos; the not-moved reproduction only for 0.5 s (enough to see it draw elsewhere)."""
+    scenario = load_scenario(find_scenario("draw_moved"))
+    (moved,) = scenario["retarget"]
+    placement = {"target_start": moved["move_to"], "target_heading_deg": moved["heading_deg"]}
+    assert all(case["env_options"] == placement for case in scenario["cases"])    # retarget and target agree
+    result = _run("draw_moved", ["capture.n_demos=3", "cases.1.duration=0.5"], tmp_path)
+    metrics = result["metrics"]
+    assert metrics["passed"], metrics["checks"]
+    drawn = metrics["cases"]["drawing-moved"]["task"]
+    assert drawn["target_start"] == moved["move_to"] and drawn["target_heading_deg"] == moved["heading_deg"]
+    assert drawn["ink_error"] < metrics["demos"]["demo_ink_error"] and drawn["ink_coverage"] > 0.95
+    assert metrics["cases"]["not-moved"]["task"]["ink_coverage"] < 0.1              # the place matters
+    motion = Trajectory.load(result["run_dir"] / result["manifest"]["artifacts"]["trajectories"]["retarget-moved"])
+    np.testing.assert_allclose(motion.q[0, :2], moved["move_to"], atol=1e-12)
+    chord = motion.q[-1, :2] - motion.q[0, :2]
+    assert np.degrees(np.arctan2(chord[1], chord[0])) == pytest.approx(moved["heading_deg"], abs=0.05)
 
 
 # draw_noisy runs at its full size (five demos, about 12 s): with three demos its 0.1 mm pen

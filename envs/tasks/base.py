@@ -29,6 +29,12 @@ TABLE_TOP_Z = -0.22
 #: Table extent: centre (x, y) and half sizes (m, base frame).
 TABLE_CENTRE = (0.75, 0.25)
 TABLE_HALF = (0.35, 0.55)
+#: Height (m, base frame) of the floor plane (:func:`add_overview_camera`), 0.71 m below the table top.
+FLOOR_Z = -0.93
+#: Collision bits of the floor: it collides with the objects a task adds (MuJoCo's default bits
+#: 1/1, and the pouring task's water and held objects, contype 1 | 4, conaffinity 4) and with
+#: nothing else, not with the robot's links (contype 1, conaffinity 2: 1 & 4 = 0 and 5 & 2 = 0).
+FLOOR_CONTYPE, FLOOR_CONAFFINITY = 5, 4
 
 
 @dataclass(frozen=True)
@@ -112,10 +118,13 @@ def look_at(eye: tuple[float, float, float], target: tuple[float, float, float])
 
 
 def add_overview_camera(spec: mujoco.MjSpec) -> None:
-    """Floor, lights and a fixed camera ``overview`` that shows the left arm and the table."""
+    """Floor, lights and a fixed camera ``overview`` that shows the left arm and the table.
+
+    The floor is a plane at :data:`FLOOR_Z` (infinite for collisions; drawn 6 m x 6 m) that
+    stops falling objects (:data:`FLOOR_CONTYPE`, :data:`FLOOR_CONAFFINITY`), not the robot."""
     spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3.0, 3.0, 0.1],
-                            pos=[0.5, 0.3, -0.93], rgba=[0.75, 0.75, 0.78, 1.0],
-                            contype=0, conaffinity=0)
+                            pos=[0.5, 0.3, FLOOR_Z], rgba=[0.75, 0.75, 0.78, 1.0],
+                            contype=FLOOR_CONTYPE, conaffinity=FLOOR_CONAFFINITY)
     eye = (1.75, 1.35, 0.85)
     spec.worldbody.add_camera(name="overview", pos=list(eye), xyaxes=look_at(eye, (0.45, 0.2, 0.0)),
                               fovy=50.0)

@@ -9,6 +9,18 @@ Geometry (m, base frame; the table top is at :data:`~envs.tasks.base.TABLE_TOP_Z
   ``x = 0.65 + 0.03 sin(2 pi (y - 0.10) / 0.20)`` for y from 0.10 to 0.30 (amplitude
   :data:`TARGET_AMPLITUDE` 30 mm, wavelength :data:`TARGET_WAVELENGTH` 0.20 m, arc length
   :data:`TARGET_LENGTH` = 0.239 m), drawn in the +y direction.
+* **Moved target** (reset options ``target_start`` (x, y) m and ``target_heading_deg``, deg):
+  the same curve moved rigidly on the paper (:class:`TargetPlacement`): it starts at
+  ``target_start`` (default (0.65, 0.10)) and runs towards ``target_heading_deg``
+  (counter-clockwise from base +x seen from above; default 90, +y), i.e. the default curve
+  turned by heading - 90 deg about its start, which is then shifted there
+  (:class:`PlanarMove`: p' = R(heading - 90 deg) (p - (0.65, 0.10)) + target_start). A start
+  and a heading are the two things a person changes when drawing elsewhere on a sheet, and the
+  retarget of a task-space model takes the same two (``baxter-lfd retarget --move-to X,Y
+  --heading-deg DEG``). The whole curve must lie on the paper
+  (:func:`validate_target_placement`, an :class:`~envs.base.OptionError` naming both options
+  and the starts that fit at that heading). The printed grey target is on a mocap body that
+  the reset moves with it; the coverage reward and every metric use the episode's curve.
 * **Pen**: a capsule of radius 5 mm and 10 g held rigidly in the gripper: the body ``pen``
   (``gravcomp = 0``, a held object) sits at the tool point and the pen points down the tool z
   axis, so with the gripper pointing down (:data:`~envs.robot.GRIPPER_DOWN`) it is vertical.
@@ -28,7 +40,10 @@ Ink: while touching, the tip's (x, y) is appended to the trace whenever it is at
 :data:`INK_SPACING` (0.5 mm) from the last ink point or starts a new stroke (pen down), so
 the ink is sampled by arc length, not by time (a resting pen adds no points).
 
-Metrics (pure functions, used alike for the ink and for a demonstration's tool path):
+Metrics (pure functions, used alike for the ink and for a demonstration's tool path; each takes
+an optional ``target`` :class:`TargetPlacement`, None the default curve, whose polyline,
+samples and KD-trees are built once at import, those of other placements cached per placement
+by :func:`target_geometry`):
 
 * :func:`curve_error`: mean distance (m) from the points to the target curve (exact
   point-to-polyline distance on a 0.03 mm polyline), the ``ink_error``;
@@ -60,17 +75,23 @@ Reward (terms sum to the reward, returned per step in ``info``):
 End-of-episode ``info`` (also at reset, empty): ``ink`` ((n, 2) m), ``ink_error`` (m, NaN
 without ink), ``target_error`` (m, NaN without ink), ``ink_coverage`` ([0, 1]),
 ``ink_length`` (m, sum of the distances between successive ink points of a stroke),
-``ink_strokes`` (pen-downs) and ``max_depth`` (m, deepest tip position below the paper
-surface while over the paper, 0 if never below).
+``ink_strokes`` (pen-downs), ``max_depth`` (m, deepest tip position below the paper
+surface while over the paper, 0 if never below), and the episode's target ``target_start``
+((2,) m) and ``target_heading_deg`` (deg). Every measure is against the episode's curve.
 
 The default reference draws the ideal curve: 0.2 s at rest at the start, 6 s along the curve
 with a minimum-jerk progress in y, 0.3 s at rest at the end, with the gripper pointing down;
-IK every 10 ms and a cubic spline (:func:`task_to_joint_reference`).
+IK every 10 ms and a cubic spline (:func:`task_to_joint_reference`). It draws the default curve
+even when a reset moves the target (the environment's default reference is solved once, at
+construction): pass a ``reference`` that draws the moved curve (:func:`ideal_reference` with
+``target``, or a retargeted model's).
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import mujoco
@@ -82,8 +103,9 @@ from scipy.spatial import cKDTree
 from dmp_pipeline import Trajectory
 from dmp_pipeline.control import EpisodeLog
 from dmp_pipeline.dmp import minimum_jerk
-from dmp_pipeline.validation import check_choice, check_duration, check_number
+from dmp_pipeline.validation import check_choice, check_duration, check_number, check_vector
 
+from ..base import OptionError
 from ..robot import GRIPPER_DOWN, TOOL_OFFSET, BaxterPhysics
 from .base import TABLE_TOP_Z, ReferenceCache, Task, TaskCheck, add_table
 from .track import joint_reference_from_path
@@ -140,7 +162,7 @@ _RGBA_INK = np.array([0.05, 0.2, 0.9, 1.0], dtype=np.float32)
 
 # ----------------------------------------------------------------------------- target curve
 def target_x(y: np.ndarray, amplitude: float = TARGET_AMPLITUDE) -> np.ndarray:
-    """x (m) of the target sinusoid at ``y`` (m), any shape; ``amplitude`` in m."""
+    """x (m) of the default target sinusoid at ``y`` (m), any shape; ``amplitude`` in m."""
     y = np.asarray(y, dtype=float)
     return TARGET_X + amplitude * np.sin(2.0 * np.pi * (y - TARGET_Y_START) / TARGET_WAVELENGTH)
 
@@ -151,16 +173,117 @@ def target_x(y: np.ndarray, amplitude: float = TARGET_AMPLITUDE) -> np.ndarray:
 #: that starts or ends a little inside the curve's ends.
 MIN_INK_LENGTH = 0.9
 
+#: Start (x, y) m of the default target curve (the sinusoid's point at y = TARGET_Y_START).
+DEFAULT_TARGET_START = (TARGET_X, TARGET_Y_START)
+#: Heading of the default target (deg, counter-clockwise from base +x seen from above): the
+#: sinusoid is drawn in the +y direction.
+DEFAULT_TARGET_HEADING_DEG = 90.0
+#: Largest |heading| accepted (deg); any direction is within one turn.
+MAX_HEADING_DEG = 360.0
 
-def target_length() -> float:
-    """Length (m) of the target sinusoid on the paper."""
-    return float(np.linalg.norm(np.diff(target_curve(), axis=0), axis=1).sum())
+
+@dataclass(frozen=True)
+class PlanarMove:
+    """A rigid motion of the horizontal (x, y) plane, z untouched: a turn by ``angle`` (rad,
+    counter-clockwise seen from above, i.e. about the base z axis) about the point ``pivot``
+    (x, y) m, then a shift that takes ``pivot`` to ``to`` (x, y) m::
+
+        p' = R(angle) (p - pivot) + to          positions (x, y)
+        v' = R(angle) v                         velocities, accelerations (x, y)
+        p  = R(-angle) (p' - to) + pivot        the inverse (:meth:`inverse`)
+        R(a) = [[cos a, -sin a], [sin a, cos a]]
+
+    The identity (angle 0, ``to == pivot``) returns its input unchanged (a copy), bit for bit.
+    """
+
+    angle: float = 0.0
+    pivot: tuple[float, float] = (0.0, 0.0)
+    to: tuple[float, float] = (0.0, 0.0)
+
+    @property
+    def is_identity(self) -> bool:
+        """Whether the move changes nothing (no turn, no shift)."""
+        return self.angle == 0.0 and tuple(self.pivot) == tuple(self.to)
+
+    def rotation(self) -> np.ndarray:
+        """R(angle), shape (2, 2)."""
+        c, s = np.cos(self.angle), np.sin(self.angle)
+        return np.array([[c, -s], [s, c]])
+
+    def apply(self, points: np.ndarray) -> np.ndarray:
+        """Moved copy of positions (n, d) or (d,) with d >= 2 (m): x, y moved, any further
+        columns (z) unchanged."""
+        out = np.array(points, dtype=float)
+        if self.is_identity:
+            return out
+        xy = out[..., :2] - np.asarray(self.pivot, dtype=float)
+        out[..., :2] = xy @ self.rotation().T + np.asarray(self.to, dtype=float)
+        return out
+
+    def rotate(self, vectors: np.ndarray) -> np.ndarray:
+        """Turned copy of vectors (n, d) or (d,) with d >= 2 (velocities, accelerations): x, y
+        turned by ``angle``, no shift."""
+        out = np.array(vectors, dtype=float)
+        if self.angle != 0.0:
+            out[..., :2] = out[..., :2] @ self.rotation().T
+        return out
+
+    def inverse(self) -> PlanarMove:
+        """The move that undoes this one."""
+        return PlanarMove(-self.angle, tuple(self.to), tuple(self.pivot))
 
 
-def target_curve(n: int = _POLYLINE_SAMPLES) -> np.ndarray:
-    """The target sinusoid as ``n`` points (n, 2) (x, y in m, base frame), uniform in y."""
+@dataclass(frozen=True)
+class TargetPlacement:
+    """Where the target sinusoid lies on the paper: its ``start`` (x, y) m and its ``heading``
+    (deg, counter-clockwise from base +x seen from above; the direction from the curve's
+    start to its end). The default, start (0.65, 0.10) m and heading 90 deg (+y), is the
+    paper's curve; any other is that curve moved rigidly (:attr:`move`). The heading is kept
+    in [0, 360) deg."""
+
+    start: tuple[float, float] = DEFAULT_TARGET_START
+    heading_deg: float = DEFAULT_TARGET_HEADING_DEG
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", (float(self.start[0]), float(self.start[1])))
+        object.__setattr__(self, "heading_deg", float(self.heading_deg) % 360.0)
+
+    @property
+    def move(self) -> PlanarMove:
+        """The rigid move from the default curve to this one: a turn by heading - 90 deg about
+        the default start, which then goes to :attr:`start`."""
+        return PlanarMove(np.radians(self.heading_deg - DEFAULT_TARGET_HEADING_DEG), DEFAULT_TARGET_START,
+                          self.start)
+
+    @property
+    def is_default(self) -> bool:
+        """Whether this is the default curve."""
+        return self.move.is_identity
+
+    @property
+    def end(self) -> np.ndarray:
+        """The curve's end (x, y) m, shape (2,)."""
+        return self.move.apply(np.array([target_x(TARGET_Y_END), TARGET_Y_END]))
+
+    def describe(self) -> str:
+        """``start (x, y) m, heading h deg`` for messages."""
+        return f"start ({self.start[0]:.3f}, {self.start[1]:.3f}) m, heading {self.heading_deg:g} deg"
+
+
+#: The default target (the paper's curve).
+DEFAULT_PLACEMENT = TargetPlacement()
+
+
+def _default_curve(n: int) -> np.ndarray:
+    """The default sinusoid as ``n`` points (n, 2) (x, y m), uniform in y."""
     y = np.linspace(TARGET_Y_START, TARGET_Y_END, int(n))
     return np.column_stack([target_x(y), y])
+
+
+def target_curve(n: int = _POLYLINE_SAMPLES, target: TargetPlacement | None = None) -> np.ndarray:
+    """The target sinusoid as ``n`` points (n, 2) (x, y in m, base frame), uniform along its
+    chord; ``target`` None: the default curve."""
+    return (target or DEFAULT_PLACEMENT).move.apply(_default_curve(n))
 
 
 def _arc_length_samples(curve: np.ndarray, n: int) -> np.ndarray:
@@ -169,15 +292,121 @@ def _arc_length_samples(curve: np.ndarray, n: int) -> np.ndarray:
     return interp1d(s, curve, axis=0)(np.linspace(0.0, s[-1], n))
 
 
-_POLYLINE = target_curve()
-_POLYLINE.setflags(write=False)
-_POLYLINE_TREE = cKDTree(_POLYLINE)
-#: Target samples (1000, 2) uniform in arc length, for coverage and target_error.
-TARGET_SAMPLES = _arc_length_samples(_POLYLINE, N_TARGET_SAMPLES)
-TARGET_SAMPLES.setflags(write=False)
-_SAMPLES_TREE = cKDTree(TARGET_SAMPLES)
-#: Arc length of the target curve (m).
-TARGET_LENGTH = float(np.linalg.norm(np.diff(_POLYLINE, axis=0), axis=1).sum())
+@dataclass(frozen=True)
+class TargetGeometry:
+    """A placed target curve, ready for the metrics (read-only arrays, m, base frame).
+
+    Attributes
+    ----------
+    placement : TargetPlacement
+    polyline : ndarray (8001, 2)
+        The curve as a 0.03 mm polyline (exact point-to-curve distances).
+    samples : ndarray (1000, 2)
+        Points uniform in arc length (coverage and target error).
+    length : float
+        Arc length (m).
+    polyline_tree, samples_tree : cKDTree
+        Nearest-neighbour trees of ``polyline`` and ``samples``.
+    """
+
+    placement: TargetPlacement
+    polyline: np.ndarray
+    samples: np.ndarray
+    length: float
+    polyline_tree: cKDTree
+    samples_tree: cKDTree
+
+
+def _build_geometry(placement: TargetPlacement, polyline: np.ndarray, samples: np.ndarray) -> TargetGeometry:
+    for array in (polyline, samples):
+        array.setflags(write=False)
+    length = float(np.linalg.norm(np.diff(polyline, axis=0), axis=1).sum())
+    return TargetGeometry(placement, polyline, samples, length, cKDTree(polyline), cKDTree(samples))
+
+
+_DEFAULT_POLYLINE = _default_curve(_POLYLINE_SAMPLES)
+_DEFAULT_GEOMETRY = _build_geometry(DEFAULT_PLACEMENT, _DEFAULT_POLYLINE,
+                                    _arc_length_samples(_DEFAULT_POLYLINE, N_TARGET_SAMPLES))
+
+
+@functools.lru_cache(maxsize=16)
+def _placed_geometry(placement: TargetPlacement) -> TargetGeometry:
+    move = placement.move
+    return _build_geometry(placement, move.apply(_DEFAULT_GEOMETRY.polyline),
+                           move.apply(_DEFAULT_GEOMETRY.samples))
+
+
+def target_geometry(target: TargetPlacement | None = None) -> TargetGeometry:
+    """The placed curve's polyline, samples, length and trees (None or the default: the paper's
+    curve, built once at import; any other placement: the default's arrays moved rigidly,
+    cached for the 16 most recent placements)."""
+    if target is None or target.is_default:
+        return _DEFAULT_GEOMETRY
+    return _placed_geometry(target)
+
+
+#: Target samples (1000, 2) uniform in arc length, for coverage and target_error (default curve).
+TARGET_SAMPLES = _DEFAULT_GEOMETRY.samples
+#: Arc length of the target curve (m); the same for every placement (a rigid move).
+TARGET_LENGTH = _DEFAULT_GEOMETRY.length
+
+
+def target_length(target: TargetPlacement | None = None) -> float:
+    """Length (m) of the target sinusoid on the paper."""
+    return target_geometry(target).length
+
+
+def _paper_bounds() -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper (x, y) corners of the paper sheet (m), each (2,)."""
+    centre, half = np.asarray(PAPER_CENTRE), np.asarray(PAPER_SIZE) / 2
+    return centre - half, centre + half
+
+
+def _start_range(placement: TargetPlacement) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper (x, y) corners (m) of the starts that keep a curve of ``placement``'s
+    heading on the paper (lower > upper on an axis: no start does)."""
+    low, high = _paper_bounds()
+    relative = TargetPlacement(DEFAULT_TARGET_START, placement.heading_deg).move.apply(_DEFAULT_POLYLINE)
+    relative -= np.asarray(DEFAULT_TARGET_START)
+    return low - relative.min(axis=0), high - relative.max(axis=0)
+
+
+def validate_target_placement(start: object = None, heading_deg: object = None) -> TargetPlacement:
+    """The reset options ``target_start`` ((2,) m; None: the default (0.65, 0.10)) and
+    ``target_heading_deg`` (deg in [-360, 360]; None: 90) as a :class:`TargetPlacement`, or
+    :class:`~envs.base.OptionError` naming the key.
+
+    The whole curve (its 0.03 mm polyline) must lie on the paper sheet; the message of one
+    that does not says where it leaves the sheet and which starts would fit at that heading.
+    """
+    xy = (DEFAULT_TARGET_START if start is None
+          else check_vector("option 'target_start'", start, 2, error=OptionError))
+    heading = (DEFAULT_TARGET_HEADING_DEG if heading_deg is None
+               else check_number("option 'target_heading_deg'", heading_deg, minimum=-MAX_HEADING_DEG,
+                                 maximum=MAX_HEADING_DEG, unit="deg", error=OptionError))
+    placement = TargetPlacement((xy[0], xy[1]), heading)
+    _check_on_paper(placement)
+    return placement
+
+
+def _check_on_paper(placement: TargetPlacement) -> None:
+    """:class:`~envs.base.OptionError` if any point of the placed curve lies off the paper."""
+    low, high = _paper_bounds()
+    curve = placement.move.apply(_DEFAULT_POLYLINE)
+    excess = np.maximum(low - curve, curve - high)              # (n, 2) m beyond the sheet (> 0)
+    if excess.max() <= 0.0:
+        return
+    point, axis = np.unravel_index(int(np.argmax(excess)), excess.shape)
+    edge = low[axis] if curve[point, axis] < low[axis] else high[axis]
+    first, last = _start_range(placement)
+    fits = (f"at this heading the start must lie in x [{first[0]:.4f}, {last[0]:.4f}] m and "
+            f"y [{first[1]:.4f}, {last[1]:.4f}] m" if np.all(first <= last)
+            else "no start fits it on the paper at this heading")
+    raise OptionError(
+        f"options 'target_start' = ({placement.start[0]:.4g}, {placement.start[1]:.4g}) m and "
+        f"'target_heading_deg' = {placement.heading_deg:g}: the target curve leaves the paper (its point "
+        f"({curve[point, 0]:.4f}, {curve[point, 1]:.4f}) m is {1e3 * excess[point, axis]:.1f} mm beyond the "
+        f"sheet's edge {'xy'[axis]} = {edge:.4f} m); {fits}")
 
 
 # ----------------------------------------------------------------------------- metrics
@@ -188,8 +417,9 @@ def _xy(points: np.ndarray) -> np.ndarray:
     return array[:, :2]
 
 
-def curve_distances(points: np.ndarray) -> np.ndarray:
-    """Distance (m) of each point (n, 2 or 3; only x, y are used) to the target curve, shape (n,).
+def curve_distances(points: np.ndarray, target: TargetPlacement | None = None) -> np.ndarray:
+    """Distance (m) of each point (n, 2 or 3; only x, y are used) to the target curve (``target``
+    None: the default), shape (n,).
 
     Exact distance to the target polyline (0.03 mm segments; it deviates from the sinusoid by
     nanometres); beyond the curve's ends the distance is to the end point.
@@ -197,12 +427,14 @@ def curve_distances(points: np.ndarray) -> np.ndarray:
     xy = _xy(points)
     if len(xy) == 0:
         return np.zeros(0)
-    _, nearest = _POLYLINE_TREE.query(xy)
-    best = np.linalg.norm(xy - _POLYLINE[nearest], axis=1)
+    geometry = target_geometry(target)
+    polyline = geometry.polyline
+    _, nearest = geometry.polyline_tree.query(xy)
+    best = np.linalg.norm(xy - polyline[nearest], axis=1)
     for first in (nearest - 1, nearest):  # the two segments around the nearest vertex
-        ok = (first >= 0) & (first < len(_POLYLINE) - 1)
-        a = _POLYLINE[np.clip(first, 0, len(_POLYLINE) - 2)]
-        b = _POLYLINE[np.clip(first + 1, 1, len(_POLYLINE) - 1)]
+        ok = (first >= 0) & (first < len(polyline) - 1)
+        a = polyline[np.clip(first, 0, len(polyline) - 2)]
+        b = polyline[np.clip(first + 1, 1, len(polyline) - 1)]
         ab = b - a
         u = np.clip(np.einsum("ij,ij->i", xy - a, ab) / np.einsum("ij,ij->i", ab, ab), 0.0, 1.0)
         d = np.linalg.norm(xy - (a + u[:, None] * ab), axis=1)
@@ -210,28 +442,31 @@ def curve_distances(points: np.ndarray) -> np.ndarray:
     return best
 
 
-def curve_error(points: np.ndarray) -> float:
-    """Mean distance (m) from the points (n, 2 or 3) to the target curve; NaN for no points."""
-    d = curve_distances(points)
+def curve_error(points: np.ndarray, target: TargetPlacement | None = None) -> float:
+    """Mean distance (m) from the points (n, 2 or 3) to the target curve (``target`` None: the
+    default); NaN for no points."""
+    d = curve_distances(points, target)
     return float(d.mean()) if d.size else float("nan")
 
 
-def target_error(points: np.ndarray) -> float:
-    """Mean distance (m) from the target samples (uniform in arc length) to the nearest point;
-    NaN for no points."""
+def target_error(points: np.ndarray, target: TargetPlacement | None = None) -> float:
+    """Mean distance (m) from the target samples (uniform in arc length; ``target`` None: the
+    default curve) to the nearest point; NaN for no points."""
     xy = _xy(points)
     if len(xy) == 0:
         return float("nan")
-    d, _ = cKDTree(xy).query(TARGET_SAMPLES)
+    d, _ = cKDTree(xy).query(target_geometry(target).samples)
     return float(d.mean())
 
 
-def coverage(points: np.ndarray, tolerance: float = COVERAGE_TOLERANCE) -> float:
-    """Fraction of the target samples within ``tolerance`` (m) of some point (n, 2 or 3)."""
+def coverage(points: np.ndarray, tolerance: float = COVERAGE_TOLERANCE,
+             target: TargetPlacement | None = None) -> float:
+    """Fraction of the target samples (``target`` None: the default curve) within ``tolerance``
+    (m) of some point (n, 2 or 3)."""
     xy = _xy(points)
     if len(xy) == 0:
         return 0.0
-    d, _ = cKDTree(xy).query(TARGET_SAMPLES, distance_upper_bound=tolerance)
+    d, _ = cKDTree(xy).query(target_geometry(target).samples, distance_upper_bound=tolerance)
     return float(np.mean(np.isfinite(d)))
 
 
@@ -250,9 +485,9 @@ def trace_points(path: np.ndarray, spacing: float = INK_SPACING) -> np.ndarray:
     return np.array(kept)
 
 
-def path_error(path: np.ndarray) -> float:
-    """Ink error (m) of a tool or tip path (T, 2 or 3): ``curve_error(trace_points(path))``."""
-    return curve_error(trace_points(path))
+def path_error(path: np.ndarray, target: TargetPlacement | None = None) -> float:
+    """Ink error (m) of a tool or tip path (T, 2 or 3): ``curve_error(trace_points(path), target)``."""
+    return curve_error(trace_points(path), target)
 
 
 def mean_squared_jerk(t: np.ndarray, positions: np.ndarray, rate: float = 100.0) -> float:
@@ -289,17 +524,20 @@ def is_touching(tip: np.ndarray) -> bool:
 
 # ----------------------------------------------------------------------------- references
 def ideal_tool_path(duration: float = DRAW_DURATION, hold_start: float = HOLD_START,
-                    hold_end: float = HOLD_END, dt: float = 0.001) -> tuple[np.ndarray, np.ndarray]:
+                    hold_end: float = HOLD_END, dt: float = 0.001,
+                    target: TargetPlacement | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The ideal drawing as a tool-point path: times (T,) s from 0 and positions (T, 3) m.
 
-    At rest at the curve's start for ``hold_start`` s, ``duration`` s along the curve (y from
-    0.10 to 0.30 m with minimum-jerk progress), at rest at the end for ``hold_end`` s; the
-    tool at :data:`DRAW_TOOL_Z` - :data:`PRESS_DEPTH` (tip pressed 1 mm into the paper).
+    At rest at the curve's start for ``hold_start`` s, ``duration`` s along the curve (the
+    default curve: y from 0.10 to 0.30 m with minimum-jerk progress; ``target``: that path
+    moved rigidly with the curve), at rest at the end for ``hold_end`` s; the tool at
+    :data:`DRAW_TOOL_Z` - :data:`PRESS_DEPTH` (tip pressed 1 mm into the paper).
     """
     total = hold_start + duration + hold_end
     t = np.linspace(0.0, total, int(round(total / dt)) + 1)
     y = TARGET_Y_START + (TARGET_Y_END - TARGET_Y_START) * minimum_jerk((t - hold_start) / duration)
-    return t, np.column_stack([target_x(y), y, np.full_like(y, DRAW_TOOL_Z - PRESS_DEPTH)])
+    path = np.column_stack([target_x(y), y, np.full_like(y, DRAW_TOOL_Z - PRESS_DEPTH)])
+    return t, (target or DEFAULT_PLACEMENT).move.apply(path)
 
 
 def task_to_joint_reference(model: mujoco.MjModel, trajectory_xyz: Trajectory | tuple[np.ndarray, np.ndarray],
@@ -339,34 +577,57 @@ def task_to_joint_reference(model: mujoco.MjModel, trajectory_xyz: Trajectory | 
     return Trajectory(full.t[first:] - full.t[first], full.q[first:], full.qd[first:], full.qdd[first:])
 
 
-def _solve_ideal(model: mujoco.MjModel, duration: float) -> Trajectory:
-    return task_to_joint_reference(model, ideal_tool_path(duration))
+def _solve_ideal(model: mujoco.MjModel, duration: float, target: TargetPlacement) -> Trajectory:
+    return task_to_joint_reference(model, ideal_tool_path(duration, target=target))
 
 
 _ideal_references = ReferenceCache(_solve_ideal)
 
 
-def ideal_reference(model: mujoco.MjModel, duration: float = DRAW_DURATION) -> Trajectory:
-    """Joint reference of :func:`ideal_tool_path` for ``model`` (cached per kinematic model:
-    shared, read-only arrays)."""
-    return _ideal_references(model, float(duration))
+def ideal_reference(model: mujoco.MjModel, duration: float = DRAW_DURATION,
+                    target: TargetPlacement | None = None) -> Trajectory:
+    """Joint reference of :func:`ideal_tool_path` (of ``target``; None: the default curve) for
+    ``model`` (cached per kinematic model and placement: shared, read-only arrays). Raises
+    :class:`envs.robot.UnreachableTargetError` for a curve out of reach."""
+    return _ideal_references(model, float(duration), target or DEFAULT_PLACEMENT)
 
 
 # ----------------------------------------------------------------------------- scene
+#: Name of the mocap body that carries the printed target curve (moved with the episode's target).
+TARGET_BODY = "target"
+#: Height of the printed target above the paper surface (m; visual, against z-fighting).
+_TARGET_LIFT = 0.0002
+
+
 def add_paper(spec: mujoco.MjSpec, target_segments: int = 60) -> None:
-    """Add the paper sheet and the target curve printed on it (visual only, no collisions)."""
+    """Add the paper sheet and the target curve printed on it (visual only, no collisions).
+
+    The curve is ``target_segments`` grey capsules on the mocap body :data:`TARGET_BODY`, whose
+    origin is the default curve's start (0.2 mm above the paper) and whose frame is the default
+    curve's: :meth:`DrawTask.initialize_episode` moves and turns the body to the episode's
+    :class:`TargetPlacement` (``data.mocap_pos`` / ``mocap_quat``), so the model stays the same.
+    """
     spec.worldbody.add_geom(
         name="paper", type=mujoco.mjtGeom.mjGEOM_BOX,
         size=[PAPER_SIZE[0] / 2, PAPER_SIZE[1] / 2, PAPER_THICKNESS / 2],
         pos=[PAPER_CENTRE[0], PAPER_CENTRE[1], PAPER_Z - PAPER_THICKNESS / 2],
         contype=0, conaffinity=0, rgba=_RGBA_PAPER)
-    points = target_curve(target_segments + 1)
-    z = PAPER_Z + 0.0002
+    body = spec.worldbody.add_body(name=TARGET_BODY, mocap=True,
+                                   pos=[*DEFAULT_TARGET_START, PAPER_Z + _TARGET_LIFT])
+    points = target_curve(target_segments + 1) - np.asarray(DEFAULT_TARGET_START)   # in the body frame
     for k in range(target_segments):
-        spec.worldbody.add_geom(
+        body.add_geom(
             name=f"target_{k}", type=mujoco.mjtGeom.mjGEOM_CAPSULE, size=[0.0008, 0, 0],
-            fromto=[points[k, 0], points[k, 1], z, points[k + 1, 0], points[k + 1, 1], z],
+            fromto=[points[k, 0], points[k, 1], 0.0, points[k + 1, 0], points[k + 1, 1], 0.0],
             contype=0, conaffinity=0, rgba=_RGBA_TARGET)
+
+
+def target_body_pose(target: TargetPlacement) -> tuple[np.ndarray, np.ndarray]:
+    """Position (3,) m and orientation (4,) (w, x, y, z) of :data:`TARGET_BODY` for ``target``:
+    at its start, turned by heading - 90 deg about the vertical."""
+    half = 0.5 * target.move.angle
+    position = np.array([target.start[0], target.start[1], PAPER_Z + _TARGET_LIFT])
+    return position, np.array([np.cos(half), 0.0, 0.0, np.sin(half)])
 
 
 def add_pen(spec: mujoco.MjSpec) -> None:
@@ -405,10 +666,20 @@ class DrawTask(Task):
         Penalty per metre of ink farther than 3 mm from the target.
     camera : str
         ``"overview"`` (default) or ``"paper"`` (looking down at the sheet).
+
+    Reset options (both optional, validated by :func:`validate_target_placement`; the whole
+    curve must lie on the paper): ``target_start`` ((2,) m, where the curve begins; default
+    (0.65, 0.10)) and ``target_heading_deg`` (deg, the direction from the curve's start to its
+    end, counter-clockwise from base +x seen from above; default 90, i.e. +y). The episode's
+    curve is the default one moved rigidly there (:class:`TargetPlacement`): the printed
+    target, the coverage reward and every ink metric use it. The default reference still draws
+    the default curve, so pass a ``reference`` that draws the moved one (e.g. ``baxter-lfd
+    retarget --move-to X,Y --heading-deg DEG`` or :func:`ideal_reference` with ``target``).
     """
 
     name = "draw"
     default_payload_mass = 0.0
+    option_keys = ("target_start", "target_heading_deg")
     settle_time = 0.2
 
     def __init__(self, duration: float = DRAW_DURATION, *, coverage_weight: float = 1.0,
@@ -418,6 +689,7 @@ class DrawTask(Task):
         self.stray_weight = check_number("stray_weight", stray_weight, minimum=0.0)
         self.camera = check_choice("camera", camera, ("overview", "paper"))
         self._tip_id = -1
+        self._target_mocap = -1
         self.initialize_episode(None, None, {})
 
     # -- scene ---------------------------------------------------------------------------------
@@ -432,6 +704,10 @@ class DrawTask(Task):
         self._tip_id = mujoco.mj_name2id(physics.model, mujoco.mjtObj.mjOBJ_SITE, "pen_tip")
         if self._tip_id < 0:
             raise ValueError("the model has no site 'pen_tip'; was it built by DrawTask.build?")
+        body = mujoco.mj_name2id(physics.model, mujoco.mjtObj.mjOBJ_BODY, TARGET_BODY)
+        if body < 0 or physics.model.body_mocapid[body] < 0:
+            raise ValueError(f"the model has no mocap body {TARGET_BODY!r}; was it built by DrawTask.build?")
+        self._target_mocap = int(physics.model.body_mocapid[body])
 
     def default_reference(self, physics: BaxterPhysics) -> Trajectory:
         return ideal_reference(physics.model, self.duration)
@@ -441,8 +717,26 @@ class DrawTask(Task):
         """Pen tip position (m, base frame), shape (3,), a copy."""
         return physics.data.site_xpos[self._tip_id].copy()
 
+    @property
+    def target(self) -> TargetPlacement:
+        """The episode's target curve (set at reset)."""
+        return self._geometry.placement
+
+    def check_options(self, options: Mapping[str, Any]) -> dict[str, Any]:
+        if not options:
+            return {}
+        placement = validate_target_placement(options.get("target_start"), options.get("target_heading_deg"))
+        return {"target_start": placement.start, "target_heading_deg": placement.heading_deg}
+
     def initialize_episode(self, physics: BaxterPhysics | None, rng: np.random.Generator | None,
                            options: dict[str, Any]) -> None:
+        placement = (validate_target_placement(options.get("target_start"), options.get("target_heading_deg"))
+                     if options else DEFAULT_PLACEMENT)
+        self._geometry = target_geometry(placement)
+        if physics is not None and self._target_mocap >= 0:
+            position, quaternion = target_body_pose(placement)
+            physics.data.mocap_pos[self._target_mocap] = position
+            physics.data.mocap_quat[self._target_mocap] = quaternion
         self._ink: list[np.ndarray] = []
         self._stroke_start: list[bool] = []
         self._was_touching = False
@@ -468,7 +762,7 @@ class DrawTask(Task):
             if new_stroke or np.sum((point - self._ink[-1]) ** 2) >= INK_SPACING ** 2:
                 self._ink.append(point)
                 self._stroke_start.append(new_stroke)
-                near = _SAMPLES_TREE.query_ball_point(point, COVERAGE_TOLERANCE)
+                near = self._geometry.samples_tree.query_ball_point(point, COVERAGE_TOLERANCE)
                 if near:
                     fresh = ~self._covered[near]
                     self._new_covered = int(fresh.sum())
@@ -497,9 +791,11 @@ class DrawTask(Task):
         starts = np.array(self._stroke_start, dtype=bool)
         steps = np.linalg.norm(np.diff(ink, axis=0), axis=1) if len(ink) > 1 else np.zeros(0)
         length = float(steps[~starts[1:]].sum()) if steps.size else 0.0
-        return {"ink": ink, "ink_error": curve_error(ink), "target_error": target_error(ink),
+        target = self.target
+        return {"ink": ink, "ink_error": curve_error(ink, target), "target_error": target_error(ink, target),
                 "ink_coverage": float(self._covered.mean()), "ink_length": length,
-                "ink_strokes": int(starts.sum()), "max_depth": self._max_depth}
+                "ink_strokes": int(starts.sum()), "max_depth": self._max_depth,
+                "target_start": np.array(target.start), "target_heading_deg": target.heading_deg}
 
     checks = {"ink_error_below_demos": "mean ink distance from the sinusoid below the demonstrations' (and "
                                        "at least MIN_INK_LENGTH of the curve's length drawn)",
@@ -512,7 +808,7 @@ class DrawTask(Task):
         tool = log.extras.get("tool_pos")
         out["drawn_jerk"] = (mean_squared_jerk(log.t, tool[:, :2]) if tool is not None and len(log.t) > 10
                              else float("nan"))
-        out["ink_length_share"] = out["ink_length"] / target_length()
+        out["ink_length_share"] = out["ink_length"] / self._geometry.length
         return out
 
     def describe(self, outcome: Mapping[str, Any]) -> str:
@@ -535,8 +831,9 @@ class DrawTask(Task):
             share = float(outcome.get("ink_length_share", 0.0))
             if share < MIN_INK_LENGTH:
                 achieved = False
-                note = (f"ink only {1e3 * share * target_length():.0f} mm long, the curve needs "
-                        f"{1e3 * MIN_INK_LENGTH * target_length():.0f} mm")
+                length = self._geometry.length
+                note = (f"ink only {1e3 * share * length:.0f} mm long, the curve needs "
+                        f"{1e3 * MIN_INK_LENGTH * length:.0f} mm")
         return TaskCheck(value, threshold, achieved == bool(wanted), note)
 
     # -- rendering -----------------------------------------------------------------------------

@@ -15,9 +15,16 @@ Scene (m, kg, base frame; the table top is at :data:`~envs.tasks.base.TABLE_TOP_
 * **Water**: ``n_spheres`` free bodies (default :data:`DEFAULT_N_SPHERES` = 24, at most
   :data:`MAX_SPHERES`), spheres of radius :data:`SPHERE_RADIUS` = 6 mm and water's density
   (0.9 g each), ``gravcomp = 0``. They collide with each other, the container, the cup and
-  the table and the floor (frictionless, like a liquid: ``condim = 1`` with contact
-  priority, time constant :data:`WATER_SOLREF` = 5 ms), not with the robot's links. At each reset they are stacked
-  in the container (a 4 x 4 lattice per layer, 13 mm pitch) with a seeded jitter of +-0.5 mm.
+  the table and the floor, not with the robot's links. With each other, the container and
+  the cup they are frictionless, like a liquid (``condim = 1`` with contact priority 1, time
+  constant :data:`WATER_SOLREF` = 5 ms). At each reset they are stacked in the container (a
+  4 x 4 lattice per layer, 13 mm pitch) with a seeded jitter of +-0.5 mm.
+* **Where spilled water lands**: the table and the floor (a plane at
+  :data:`~envs.tasks.base.FLOOR_Z` = -0.93, which collides with the water, not with the robot)
+  take over a sphere's contact parameters (:func:`make_landing_surfaces`: priority 2,
+  ``condim = 6`` with sliding friction 1 and rolling friction 3 mm, overdamped ``solref``
+  (3 ms, damping ratio 3), restitution ~0.02): a sphere that misses the cup stops within a few
+  cm of where it lands, at rest within 0.5 s, instead of sliding off the table and away.
 * **Cup**: an open square box on the table, inner 110 mm square (2 x :data:`CUP_INNER_HALF`)
   by :data:`CUP_INNER_HEIGHT` = 80 mm deep, 5 mm walls (its floor geom reaches 30 mm into the
   table, out of sight, so that no landing sphere goes through it). It is a mocap body:
@@ -27,7 +34,7 @@ Scene (m, kg, base frame; the table top is at :data:`~envs.tasks.base.TABLE_TOP_
   (0.779, 0.019, -0.22), "the other cup" of fig. 12(b): the demonstrated cup turned by
   -0.239 rad about the (vertical) s0 axis, 0.18 m to the robot's right at the same distance
   (0.754 m) from that axis, so that shifting s0's goal by -0.239 rad reaches it
-  (:func:`retarget_goal`).
+  (:func:`retarget_goal`; within 1 mm, the coordinates being rounded to mm).
 
 The pour, in joint space (rad, s0..w2), see :func:`pour_plan`:
 
@@ -44,12 +51,35 @@ The pour, in joint space (rad, s0..w2), see :func:`pour_plan`:
   default reference is this plan over :data:`POUR_DURATION` = 4 s, then
   :data:`HOLD_END` = 0.3 s at rest at the goal.
 
+Retargeting the goal to another cup (:func:`retarget_pour_goal`, methods :data:`GOAL_CUP_METHODS`):
+
+* ``"ik"`` (default, :func:`retarget_goal_ik`): the container's pose at the demonstrated goal
+  (forward kinematics) is carried over to the new cup -- the same offset from the cup and the
+  same tilt, both turned about the vertical by the change of the cup's azimuth seen from the
+  s0 axis (:func:`transfer_pose`) -- and the goal joints are solved by IK seeded by the s0
+  rule, within the joint limits; a cup the arm cannot pour into raises
+  :class:`UnreachableCupError` saying why (reach, joint limit or tilt);
+* ``"s0"`` (:func:`retarget_goal`): only s0 turns, by that azimuth change; exact for cups at
+  the demonstrated distance from the s0 axis only.
+
 Sphere accounting, every step (the three shares sum to 1):
 
 * *remaining*: the sphere's centre is inside the container's inner box (container frame);
 * *poured*: not remaining, and its centre is inside the cup (within the inner square,
   between the top of the floor and the rim plus one radius);
-* *spilled*: every other sphere (out of the container, not in the cup).
+* *spilled*: every other sphere (out of the container, not in the cup), split by where it is
+  (:func:`spill_places`; shares of all spheres, summing to the spilled share):
+
+  * *spilled_on_table*: over the table top, its centre within one radius
+    (:data:`ON_SURFACE_TOLERANCE`) of the height of a sphere resting there;
+  * *spilled_on_floor*: its centre at most one radius above that of a sphere resting on the
+    floor;
+  * *spilled_elsewhere*: every other spilled sphere (falling, or lying on the cup's rim, the
+    container's outside or another sphere);
+
+  and how far it spread (:func:`spill_spread`): *spill_max_distance* and
+  *spill_mean_distance*, the largest and the mean horizontal distance (m) of the spilled
+  spheres' centres from the cup's vertical axis (0 when nothing is spilled).
 
 Task observation (``obs["task"]``, float64, shape (8,)):
 
@@ -63,8 +93,11 @@ index name     unit  meaning
 ===== ======== ===== ================================================================
 
 Reward: the poured share at each step, one term ``poured`` (the last step's reward is the
-final share). ``info`` at reset and at the episode's end: ``poured``, ``spilled``,
-``remaining`` (shares, sum 1), ``n_spheres`` and ``cup_pos`` ((3,) m). The default payload
+final share). ``info`` at reset and at the episode's end (the same keys each time, floats,
+ints and one array, so vector environments stack them): ``poured``, ``spilled``,
+``remaining`` (shares, sum 1), ``spilled_on_table``, ``spilled_on_floor``,
+``spilled_elsewhere`` (shares, sum ``spilled``), ``spill_max_distance``,
+``spill_mean_distance`` (m), ``n_spheres`` and ``cup_pos`` ((3,) m). The default payload
 is 0 kg (the container and the water are bodies of their own). An episode lasts the
 reference's duration plus :attr:`PourTask.settle_time` (1.5 s), so the spheres land.
 
@@ -77,6 +110,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
@@ -88,12 +122,23 @@ from numpy.typing import ArrayLike
 from dmp_pipeline import Trajectory
 from dmp_pipeline.dmp import minimum_jerk_blend
 from dmp_pipeline.errors import InvalidInputError
-from dmp_pipeline.validation import check_choice, check_duration, check_int
+from dmp_pipeline.validation import check_choice, check_duration, check_int, check_vector
 
 from ..base import OptionError
-from ..robot import PAYLOAD_BODY, BaxterPhysics
+from ..robot import (
+    JOINT_NAMES,
+    PAYLOAD_BODY,
+    TOOL_SITE,
+    BaxterConfig,
+    BaxterPhysics,
+    IKSolution,
+    IKSolver,
+    UnreachableTargetError,
+    build_model,
+    get_handles,
+)
 from ..robot.baxter import ARM_JOINTS, LEFT_ARM_MOUNT_RPY, LEFT_ARM_MOUNT_XYZ
-from .base import TABLE_CENTRE, TABLE_HALF, TABLE_TOP_Z, Task, TaskCheck, add_table, read_only
+from .base import FLOOR_Z, TABLE_CENTRE, TABLE_HALF, TABLE_TOP_Z, Task, TaskCheck, add_table, read_only
 
 # ----------------------------------------------------------------------------- geometry (m, kg)
 #: Container inner half sizes: along the gripper axis (hand z), between the fingers (hand y).
@@ -115,6 +160,36 @@ WATER_SOLREF = (0.005, 1.0)
 #: Half-width (m) of the uniform jitter of the spheres' initial positions.
 SPHERE_JITTER = 0.0005
 
+# ----------------------------------------------------------------------------- where spilled water lands
+#: Contact priority of the table and the floor: above the water's (1), so a sphere's contact with
+#: them takes their condim, friction, solref and solimp, not the water's frictionless ones (MuJoCo
+#: modeling guide, "Contact parameters": the geom of higher priority sets them). The water's
+#: contacts with itself, the container and the cup keep the water's parameters, so the pour is as
+#: before. (The robot's links would also take these on the table; the pour never touches it.)
+LANDING_PRIORITY = 2
+#: Contact dimensionality 6: sliding, torsional and rolling friction, so a sphere that lands can
+#: neither slide nor roll far (MuJoCo XML reference, geom/condim).
+LANDING_CONDIM = 6
+#: Friction (sliding, torsional m, rolling m). Sliding 1.0: a wetted drop does not skid on impact
+#: (assumption; it stops the slide within the ~3 ms impact). Torsional and rolling 3 mm, half the
+#: radius: a rolling sphere decelerates by (5/7) (0.003 / 0.006) 9.81 = 3.5 m/s^2, so one rolling
+#: at 0.5 m/s stops within 4 cm (assumption: a drop stays about where it lands, as a bead on a
+#: rough table would; MuJoCo's rolling friction is a torque = coefficient x normal force).
+LANDING_FRICTION = (1.0, 0.003, 0.003)
+#: solref (time constant s, damping ratio). Ratio 3 (overdamped): restitution ~0 for water
+#: (assumption); measured here 0.017-0.020 for a sphere dropped on the table at 1-3.7 m/s (0.12
+#: with the water's ratio 1). Time constant 3 ms (MuJoCo needs >= 2 timesteps, 2 ms): a sphere
+#: landing at 2 m/s sinks 1.9 mm into the table, one falling 0.71 m to the floor (3.7 m/s) 4.2 mm.
+LANDING_SOLREF = (0.003, 3.0)
+#: solimp: MuJoCo's default (0.9, 0.95, 0.001, 0.5, 2), impedance 0.9 to 0.95 over 1 mm of
+#: penetration (no reason to change it; assumption).
+LANDING_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
+#: The geoms where spilled water lands (:func:`add_table`, :func:`~envs.tasks.base.add_overview_camera`).
+LANDING_GEOMS = ("table", "floor")
+#: A spilled sphere counts as lying on the table (on the floor) when its centre is within this
+#: distance (m, one radius) of the height of a sphere resting there; landing sinks it <= 4.2 mm.
+ON_SURFACE_TOLERANCE = SPHERE_RADIUS
+
 #: Cup: inner half size (square), inner depth (from the top of its floor to the rim), wall.
 CUP_INNER_HALF = 0.055
 CUP_INNER_HEIGHT = 0.08
@@ -125,7 +200,7 @@ CUP_FLOOR_DEPTH = 0.03
 #: Where the demonstrations pour: centre of the cup's bottom (base frame, z = table top).
 DEMONSTRATED_CUP = (0.815, 0.195, TABLE_TOP_Z)
 #: "The other cup" of fig. 12(b): DEMONSTRATED_CUP turned by -0.239 rad about the s0 axis (0.18 m
-#: to the robot's right, same distance from the axis).
+#: to the robot's right, same distance from the axis to 1 mm).
 OTHER_CUP = (0.779, 0.019, TABLE_TOP_Z)
 
 # ----------------------------------------------------------------------------- motion (rad, s)
@@ -163,21 +238,252 @@ def s0_axis_xy() -> np.ndarray:
                      LEFT_ARM_MOUNT_XYZ[1] + math.sin(yaw) * offset[0] + math.cos(yaw) * offset[1]])
 
 
-def retarget_goal(goal: ArrayLike, cup_pos: ArrayLike,
-                  demonstrated_cup: ArrayLike = DEMONSTRATED_CUP) -> np.ndarray:
-    """A pour goal (7,) rad for a cup at ``cup_pos`` from the goal (7,) for ``demonstrated_cup``.
-
-    s0 is shifted by the change of the cup's azimuth about the (vertical) s0 axis, so the
-    whole final pose turns about that axis with the cup; the other joints are unchanged. Exact
-    for cups at the same distance from the s0 axis (as :data:`OTHER_CUP`); a difference in
-    distance moves the pour by the same amount relative to the cup.
-    """
+def cup_azimuth_change(cup_pos: ArrayLike, demonstrated_cup: ArrayLike = DEMONSTRATED_CUP) -> float:
+    """Change (rad) of the cup's azimuth about the (vertical) s0 axis from ``demonstrated_cup`` to
+    ``cup_pos`` (each (3,) m, base frame; only x, y count), in (-pi, pi], positive counter-clockwise
+    seen from above."""
     axis = s0_axis_xy()
     new = np.asarray(cup_pos, dtype=float)[:2] - axis
     old = np.asarray(demonstrated_cup, dtype=float)[:2] - axis
+    turn = math.atan2(new[1], new[0]) - math.atan2(old[1], old[0])
+    return float(math.atan2(math.sin(turn), math.cos(turn)))
+
+
+def retarget_goal(goal: ArrayLike, cup_pos: ArrayLike,
+                  demonstrated_cup: ArrayLike = DEMONSTRATED_CUP) -> np.ndarray:
+    """The ``"s0"`` rule: a pour goal (7,) rad for a cup at ``cup_pos`` from the goal (7,) for
+    ``demonstrated_cup`` (m, base frame), turning joint s0 only.
+
+    s0 is shifted by the change of the cup's azimuth about the (vertical) s0 axis
+    (:func:`cup_azimuth_change`), so the whole final pose turns about that axis with the cup;
+    the other joints are unchanged. Exact for cups at the same distance from the s0 axis (as
+    :data:`OTHER_CUP`); a difference in distance moves the pour by the same amount relative to
+    the cup (use :func:`retarget_goal_ik` there). The result may lie beyond s0's joint limits.
+    """
     out = np.array(goal, dtype=float)
-    out[0] += math.atan2(new[1], new[0]) - math.atan2(old[1], old[0])
+    out[0] += cup_azimuth_change(cup_pos, demonstrated_cup)
     return out
+
+
+# ----------------------------------------------------------------------------- task-space retargeting
+#: Rules that retarget the pour's goal to a new cup (``baxter-lfd retarget --goal-cup-method``, the
+#: scenario key ``goal_cup_method``): ``"ik"`` carries the container's pose over to the cup and
+#: solves the joints by IK (:func:`retarget_goal_ik`); ``"s0"`` turns joint s0 only
+#: (:func:`retarget_goal`).
+GOAL_CUP_METHODS = ("ik", "s0")
+DEFAULT_GOAL_CUP_METHOD = "ik"
+
+
+class UnreachableCupError(UnreachableTargetError):
+    """No goal within Baxter's joint limits puts the container at its pose carried over to a cup.
+
+    Attributes, besides :class:`~envs.robot.UnreachableTargetError`'s ``position`` (the
+    container's target position, (3,) m), ``err_norm`` (m) and ``rot_err`` (rad) where IK
+    stopped:
+
+    cup_pos : ndarray, shape (3,)
+        The cup (m, base frame).
+    reason : {"reach", "joint limit", "orientation"}
+        Why: the wrist would be farther from the shoulder than the arm's length; IK stopped
+        with joints at their limits (``joints``); or neither (the container's tilt cannot be
+        held there).
+    joints : tuple of str
+        Joints at a limit where IK stopped (empty unless ``reason == "joint limit"``).
+    """
+
+    def __init__(self, cup_pos: np.ndarray, target: np.ndarray, err_norm: float, rot_err: float,
+                 reason: str, joints: tuple[str, ...], message: str) -> None:
+        super().__init__(0, target, err_norm, rot_err)
+        self.cup_pos = np.array(cup_pos, dtype=float)
+        self.reason = reason
+        self.joints = joints
+        self.args = (message,)
+
+
+@lru_cache(maxsize=1)
+def _bare_robot_model() -> mujoco.MjModel:
+    """The bare robot's compiled model (cached): the kinematics of every Baxter environment."""
+    return build_model(BaxterConfig())
+
+
+def _yaw_rotation(angle: float) -> np.ndarray:
+    """Rotation (3, 3) by ``angle`` rad about the vertical (base z) axis."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def transfer_pose(position: ArrayLike, rotation: ArrayLike, cup_pos: ArrayLike,
+                  demonstrated_cup: ArrayLike = DEMONSTRATED_CUP) -> tuple[np.ndarray, np.ndarray]:
+    """The container's pose for a cup at ``cup_pos`` from its pose over ``demonstrated_cup``.
+
+    With ``R_z`` the rotation about the vertical by the change of the cup's azimuth about the
+    s0 axis (:func:`cup_azimuth_change`), the new pose is
+
+        p' = c' + R_z (p - c),      R' = R_z R
+
+    (``p`` (3,) m and ``R`` (3, 3) the demonstrated position and orientation, columns = the
+    site's axes; ``c``, ``c'`` (3,) m the two cups): the container keeps its offset from the
+    cup and its tilt, both turned so that it faces the new cup from the same side as seen
+    from the arm. The azimuth is taken about the s0 axis, the vertical axis the whole arm turns
+    about, rather than about the base origin: then a cup turned about that axis (at the same
+    distance, as :data:`OTHER_CUP`) gets exactly the pose the s0 rule (:func:`retarget_goal`)
+    reaches, and only the change of distance and height is left to the other joints.
+    """
+    turn = _yaw_rotation(cup_azimuth_change(cup_pos, demonstrated_cup))
+    cup = np.asarray(cup_pos, dtype=float)
+    old_cup = np.asarray(demonstrated_cup, dtype=float)
+    return cup + turn @ (np.asarray(position, dtype=float) - old_cup), turn @ np.asarray(rotation, dtype=float)
+
+
+@dataclass(frozen=True)
+class ArmReach:
+    """How far the wrist can be from the shoulder: the reach test of :func:`retarget_goal_ik`.
+
+    Points of Baxter's left arm (joint origins, URDF numbers of :data:`~envs.robot.baxter.ARM_JOINTS`):
+    the shoulder S (s1), the elbow E (e1) and the wrist W (w1). The distances |S E| and |E W|
+    do not depend on the joint angles (the joints between them, e0 and w0, turn about axes
+    through both ends), so |S W| <= |S E| + |E W| = :attr:`max_reach` (triangle inequality).
+    W is fixed in the tool frame (w2 and its offsets lie along the tool's z axis), and S turns
+    with s0 on a horizontal circle about the s0 axis.
+
+    Attributes
+    ----------
+    wrist_in_tool : ndarray, shape (3,)
+        W in the tool (container) frame (m).
+    shoulder_radius, shoulder_z : float
+        S's distance from the s0 axis and its height (m, base frame).
+    max_reach : float
+        |S E| + |E W| (m): 0.371 + 0.374 = 0.745 m for Baxter.
+    """
+
+    wrist_in_tool: np.ndarray
+    shoulder_radius: float
+    shoulder_z: float
+    max_reach: float
+
+    @classmethod
+    def of_model(cls, model: mujoco.MjModel, q: ArrayLike) -> ArmReach:
+        """Measure the reach in ``model`` by forward kinematics at any joint angles ``q`` (7,) rad."""
+        data = mujoco.MjData(model)
+        data.qpos[get_handles(model).qpos_adr] = np.asarray(q, dtype=float)
+        mujoco.mj_kinematics(model, data)
+
+        def point(joint: int) -> np.ndarray:
+            return data.xpos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, ARM_JOINTS[joint].child)]
+
+        shoulder, elbow, wrist = point(1), point(3), point(5)
+        site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, TOOL_SITE)
+        tool_rotation = data.site_xmat[site].reshape(3, 3)
+        return cls(wrist_in_tool=tool_rotation.T @ (wrist - data.site_xpos[site]),
+                   shoulder_radius=float(np.linalg.norm(shoulder[:2] - s0_axis_xy())),
+                   shoulder_z=float(shoulder[2]),
+                   max_reach=float(np.linalg.norm(elbow - shoulder) + np.linalg.norm(wrist - elbow)))
+
+    def wrist_distance(self, position: ArrayLike, rotation: ArrayLike) -> float:
+        """Smallest distance (m) from the shoulder S (over every s0) to the wrist W for the tool
+        at ``position`` (3,) m with ``rotation`` (3, 3): ``hypot(r - shoulder_radius, z - shoulder_z)``
+        with W at distance ``r`` from the s0 axis and height ``z``."""
+        wrist = np.asarray(position, dtype=float) + np.asarray(rotation, dtype=float) @ self.wrist_in_tool
+        radius = float(np.linalg.norm(wrist[:2] - s0_axis_xy()))
+        return math.hypot(radius - self.shoulder_radius, float(wrist[2]) - self.shoulder_z)
+
+
+def _joints_at_limits(q: np.ndarray, limits: np.ndarray, tolerance: float = 1e-6) -> list[str]:
+    """Descriptions ("left_s0 at its lower limit -1.7017 rad") of the joints of ``q`` (7,) rad
+    within ``tolerance`` rad of their ``limits`` (7, 2) rad."""
+    found = []
+    for name, value, (low, high) in zip(JOINT_NAMES, q, limits, strict=True):
+        if value <= low + tolerance:
+            found.append(f"{name} at its lower limit {low:.4f} rad")
+        elif value >= high - tolerance:
+            found.append(f"{name} at its upper limit {high:.4f} rad")
+    return found
+
+
+def _unreachable_cup(cup: np.ndarray, target: np.ndarray, rotation: np.ndarray, solution: IKSolution,
+                     reach: ArmReach, limits: np.ndarray) -> UnreachableCupError:
+    """The error for a cup whose container pose (``target`` (3,) m, ``rotation`` (3, 3)) IK could not
+    reach (where it stopped: ``solution``), saying why: reach, joint limits, or the tilt."""
+    where = f"the cup at ({', '.join(f'{v:.3f}' for v in cup)}) m"
+    residual = (f"IK position residual {1e3 * solution.err_norm:.1f} mm, orientation residual "
+                f"{solution.rot_err:.3g} rad")
+    distance = reach.wrist_distance(target, rotation)
+    if distance > reach.max_reach:
+        message = (f"{where} is out of reach for the pour: the container over it puts the wrist (w1) "
+                   f"{distance:.3f} m from the shoulder (s1), the arm reaches {reach.max_reach:.3f} m "
+                   f"({residual})")
+        return UnreachableCupError(cup, target, solution.err_norm, solution.rot_err, "reach", (), message)
+    at_limits = _joints_at_limits(solution.qpos, limits)
+    if at_limits:
+        message = (f"{where} cannot be poured into within Baxter's joint limits: IK stops with "
+                   f"{', '.join(at_limits)} ({residual})")
+        joints = tuple(text.split(" ", 1)[0] for text in at_limits)
+        return UnreachableCupError(cup, target, solution.err_norm, solution.rot_err, "joint limit", joints,
+                                   message)
+    message = (f"{where} is out of reach with the pour's tilt: the wrist is within the arm's "
+               f"length ({distance:.3f} of {reach.max_reach:.3f} m) but IK from the demonstrated "
+               f"posture finds no joint angles that hold the container there ({residual})")
+    return UnreachableCupError(cup, target, solution.err_norm, solution.rot_err, "orientation", (), message)
+
+
+def retarget_goal_ik(goal: ArrayLike, cup_pos: ArrayLike, demonstrated_cup: ArrayLike = DEMONSTRATED_CUP,
+                     model: mujoco.MjModel | None = None) -> np.ndarray:
+    """The ``"ik"`` rule: a pour goal (7,) rad for a cup at ``cup_pos`` that puts the container
+    where it was, relative to the cup, at the goal (7,) rad for ``demonstrated_cup`` (m, base frame).
+
+    1. The container's (tool site's) pose at ``goal`` by forward kinematics
+       (:meth:`envs.robot.IKSolver.forward_kinematics`).
+    2. That pose carried over to the new cup (:func:`transfer_pose`: the same offset from the
+       cup and the same tilt, turned with the cup's azimuth about the s0 axis).
+    3. The joints by IK (:class:`envs.robot.IKSolver`, damped least squares: position to 1e-6 m,
+       orientation to 1e-5 rad, :class:`~envs.robot.IKOptions` defaults; every iterate clamped
+       to the model's joint limits, i.e. the URDF's), seeded by the s0 rule
+       (:func:`retarget_goal`, clipped to the limits), which is already exact for a cup at the
+       demonstrated distance from the s0 axis. The seed is also the posture the 7-DOF arm's
+       redundancy is pulled towards, so the goal stays in the demonstrated arm posture. Only
+       this seed is tried (not :meth:`~envs.robot.IKSolver.solve_pose`'s fallback and random
+       seeds): another posture (elbow or wrist flipped) would turn the DMP's joint-space motion
+       from the demonstrated start into something else than a pour, and would hide why the
+       cup is out of reach.
+
+    The demonstrated cup gives ``goal`` back (the seed is already a solution). ``model`` is a
+    compiled Baxter model (default: the bare robot's; every Baxter environment has the same
+    kinematics).
+
+    Raises
+    ------
+    UnreachableCupError
+        If IK finds no joint angles for the carried-over pose; the message says why (the wrist
+        out of the arm's reach, with the distances; joints at their limits, which; or the tilt)
+        and gives the IK residuals (mm, rad).
+    """
+    model = _bare_robot_model() if model is None else model
+    goal = check_vector("goal", goal, 7)
+    cup = check_vector("cup_pos", cup_pos, 3)
+    demonstrated = check_vector("demonstrated_cup", demonstrated_cup, 3)
+    solver = IKSolver(model)
+    limits = get_handles(model).joint_limits
+    position, rotation = solver.forward_kinematics(goal)
+    target, target_rotation = transfer_pose(position, rotation, cup, demonstrated)
+    seed = np.clip(retarget_goal(goal, cup, demonstrated), limits[:, 0], limits[:, 1])
+    # solve_path on the one target is solve_pose's first attempt (the same iteration and posture
+    # bias towards the seed) without its fallback seeds, which land in other arm postures
+    result = solver.solve_path(target[None], target_rotation, q_init=seed, raise_on_failure=False)
+    solution = IKSolution(result.qpos[0], float(result.err_norm[0]), float(result.rot_err[0]),
+                          bool(result.success[0]), int(result.steps[0]))
+    if not solution.success:
+        raise _unreachable_cup(cup, target, target_rotation, solution, ArmReach.of_model(model, goal), limits)
+    return solution.qpos
+
+
+def retarget_pour_goal(goal: ArrayLike, cup_pos: ArrayLike, demonstrated_cup: ArrayLike = DEMONSTRATED_CUP, *,
+                       method: str = DEFAULT_GOAL_CUP_METHOD, model: mujoco.MjModel | None = None) -> np.ndarray:
+    """A pour goal (7,) rad for a cup at ``cup_pos`` (m) by one of :data:`GOAL_CUP_METHODS`:
+    ``"ik"`` (:func:`retarget_goal_ik`, the default) or ``"s0"`` (:func:`retarget_goal`)."""
+    check_choice("method", method, GOAL_CUP_METHODS)
+    if method == "s0":
+        return retarget_goal(goal, cup_pos, demonstrated_cup)
+    return retarget_goal_ik(goal, cup_pos, demonstrated_cup, model)
 
 
 # ----------------------------------------------------------------------------- plans
@@ -324,6 +630,54 @@ def add_water(spec: mujoco.MjSpec, n: int, radius: float = SPHERE_RADIUS) -> Non
                       condim=1, priority=1, solref=WATER_SOLREF)
 
 
+def make_landing_surfaces(spec: mujoco.MjSpec, names: tuple[str, ...] = LANDING_GEOMS) -> None:
+    """Give the geoms ``names`` of ``spec`` (the table and the floor) the contact parameters of
+    the surfaces where spilled water lands and comes to rest (:data:`LANDING_PRIORITY`,
+    :data:`LANDING_CONDIM`, :data:`LANDING_FRICTION`, :data:`LANDING_SOLREF`,
+    :data:`LANDING_SOLIMP`); their collision bits are left as they are."""
+    for name in names:
+        geom = spec.geom(name)
+        if geom is None:
+            raise ValueError(f"the spec has no geom {name!r} (add the table and the floor first)")
+        geom.priority = LANDING_PRIORITY
+        geom.condim = LANDING_CONDIM
+        geom.friction = LANDING_FRICTION
+        geom.solref = LANDING_SOLREF
+        geom.solimp = LANDING_SOLIMP
+
+
+def spill_places(positions: ArrayLike, spilled: ArrayLike, radius: float = SPHERE_RADIUS,
+                 tolerance: float = ON_SURFACE_TOLERANCE) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where the spilled spheres lie: (on_table, on_floor, elsewhere), each (n,) bool, a partition
+    of ``spilled`` (n,) bool, from the sphere centres ``positions`` (n, 3) m, base frame.
+
+    * on the table: over the table's top (:data:`~envs.tasks.base.TABLE_CENTRE`,
+      :data:`~envs.tasks.base.TABLE_HALF`) with the centre within ``tolerance`` m of
+      ``TABLE_TOP_Z + radius``, the height of a sphere resting there;
+    * on the floor: the centre at most ``tolerance`` m above ``FLOOR_Z + radius``;
+    * elsewhere: every other spilled sphere (falling, or lying on something else: the cup's rim,
+      the container's outside, another sphere).
+    """
+    pos = np.asarray(positions, dtype=float)
+    spilled = np.asarray(spilled, dtype=bool)
+    over_table = (np.abs(pos[:, :2] - np.asarray(TABLE_CENTRE)) <= np.asarray(TABLE_HALF)).all(axis=1)
+    at_table_height = np.abs(pos[:, 2] - (TABLE_TOP_Z + radius)) <= tolerance
+    on_table = spilled & over_table & at_table_height
+    on_floor = spilled & ~on_table & (pos[:, 2] <= FLOOR_Z + radius + tolerance)
+    return on_table, on_floor, spilled & ~on_table & ~on_floor
+
+
+def spill_spread(positions: ArrayLike, spilled: ArrayLike, cup_pos: ArrayLike) -> tuple[float, float]:
+    """(largest, mean) horizontal distance in m of the spilled spheres' centres (``positions``
+    (n, 3) m where ``spilled`` (n,) bool) from the cup's vertical axis through ``cup_pos`` (3,) m;
+    (0.0, 0.0) when nothing is spilled."""
+    pos = np.asarray(positions, dtype=float)[np.asarray(spilled, dtype=bool)]
+    if len(pos) == 0:
+        return 0.0, 0.0
+    distance = np.linalg.norm(pos[:, :2] - np.asarray(cup_pos, dtype=float)[:2], axis=1)
+    return float(distance.max()), float(distance.mean())
+
+
 def add_closeup_camera(spec: mujoco.MjSpec) -> None:
     """A camera ``"pour"`` looking at the cup and the container from the front-left, 1 m away."""
     target = np.array([DEMONSTRATED_CUP[0], DEMONSTRATED_CUP[1], -0.1])
@@ -412,6 +766,7 @@ class PourTask(Task):
         super().build(spec)
         spec.option.solver = mujoco.mjtSolver.mjSOL_CG
         add_table(spec)
+        make_landing_surfaces(spec)
         add_container(spec)
         add_cup(spec)
         add_water(spec, self.n_spheres)
@@ -488,11 +843,33 @@ class PourTask(Task):
         The container's pose is the one of the last kinematics pass (``mj_step`` computes it
         at the beginning of a step, so it lags the spheres' positions by one 1 ms step).
         """
-        in_cup, in_container = self._masks(physics.data)
+        return self._shares_of(*self._masks(physics.data))
+
+    def _shares_of(self, in_cup: np.ndarray, in_container: np.ndarray) -> tuple[float, float, float]:
+        """(poured, spilled, remaining) shares from the masks (n,) bool of :meth:`_masks`."""
         n = self.n_spheres
         poured = int(np.count_nonzero(in_cup))
         remaining = int(np.count_nonzero(in_container))
         return poured / n, (n - poured - remaining) / n, remaining / n
+
+    def spill(self, physics: BaxterPhysics) -> dict[str, float]:
+        """Where the spilled spheres are, at the current state (see the module docstring's
+        "Sphere accounting"): the shares ``spilled_on_table``, ``spilled_on_floor`` and
+        ``spilled_elsewhere`` of all spheres (summing to the ``spilled`` share of
+        :meth:`shares`) and ``spill_max_distance``, ``spill_mean_distance`` (m)."""
+        return self._spill_of(*self._masks(physics.data))
+
+    def _spill_of(self, in_cup: np.ndarray, in_container: np.ndarray) -> dict[str, float]:
+        """:meth:`spill` from the masks (n,) bool of :meth:`_masks`."""
+        spilled = ~(in_cup | in_container)
+        positions = self._qpos[:, :3]
+        on_table, on_floor, elsewhere = spill_places(positions, spilled)
+        largest, mean = spill_spread(positions, spilled, self.cup_pos)
+        n = self.n_spheres
+        return {"spilled_on_table": int(np.count_nonzero(on_table)) / n,
+                "spilled_on_floor": int(np.count_nonzero(on_floor)) / n,
+                "spilled_elsewhere": int(np.count_nonzero(elsewhere)) / n,
+                "spill_max_distance": largest, "spill_mean_distance": mean}
 
     def _poured(self, physics: BaxterPhysics) -> float:
         """The poured share, computed once per simulation time (reward and observation share it)."""
@@ -533,8 +910,11 @@ class PourTask(Task):
         return poured, {"poured": poured}
 
     def info(self, physics: BaxterPhysics) -> dict[str, Any]:
-        poured, spilled, remaining = self.shares(physics)
-        return {"poured": poured, "spilled": spilled, "remaining": remaining,
+        """The shares (:meth:`shares`), where the spill went (:meth:`spill`), ``n_spheres`` and
+        ``cup_pos``: the same keys at every call, plain floats and ints and one (3,) array."""
+        masks = self._masks(physics.data)
+        poured, spilled, remaining = self._shares_of(*masks)
+        return {"poured": poured, "spilled": spilled, "remaining": remaining, **self._spill_of(*masks),
                 "n_spheres": self.n_spheres, "cup_pos": self.cup_pos.copy()}
 
     checks = {"poured_min": "share of the spheres in the cup at the end >= the value"}
