@@ -26,10 +26,12 @@ Numerical choices (the paper is silent on them):
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from .errors import ConvergenceWarning, InvalidInputError
 from .validation import check_int
@@ -37,6 +39,23 @@ from .validation import check_int
 _LOG_2PI = float(np.log(2.0 * np.pi))
 _EPS = 10.0 * np.finfo(float).eps
 _UNDERFLOW = 1e-30   # a float32 normaliser below this is recomputed in float64 (em)
+
+
+@functools.lru_cache(maxsize=1)
+def _thread_pools() -> ThreadpoolController:
+    """The process's BLAS/OpenMP pools (threadpoolctl), looked up once (~0.2 ms)."""
+    return ThreadpoolController()
+
+
+def one_blas_thread():
+    """Context manager: BLAS on one thread inside (threadpoolctl), restored on exit.
+
+    EM's matrix products are small (K <= 30 rows by 6 columns against N samples): a second BLAS
+    thread saves little, and when another process holds a core it stalls them. Measured at
+    K = 20-30, N = 4995 on the 2-core machine under load: 0.5-0.8 ms per EM iteration on one
+    thread against 2-18 ms with OpenBLAS's default 2 threads.
+    """
+    return _thread_pools().limit(limits=1, user_api="blas")
 
 
 @dataclass(frozen=True)
@@ -314,7 +333,8 @@ def fit_gmm(X: np.ndarray, n_components: int, *, rng: np.random.Generator | int 
     """Fit a K-component mixture to ``X`` (N, 2): k-means init (12-14), then EM (15).
 
     Runs on standardised data (see the module docstring) and returns the
-    parameters and log-likelihood in the original units. With ``n_init > 1`` the
+    parameters and log-likelihood in the original units, with BLAS on one thread
+    (:func:`one_blas_thread`). With ``n_init > 1`` the
     best of several k-means++ seeds (highest log-likelihood) is kept.
     """
     X = _check_data(X)
@@ -330,12 +350,13 @@ def fit_gmm(X: np.ndarray, n_components: int, *, rng: np.random.Generator | int 
     scale[scale <= 0.0] = 1.0
     Z = (X - centre) / scale
     best: GaussianMixture2D | None = None
-    for _ in range(n_init):
-        labels, _ = kmeans(Z, n_components, rng)
-        start = init_from_partition(Z, labels, n_components, reg_covar)
-        result = em(Z, *start, reg_covar=reg_covar, tol=tol, max_iter=max_iter)
-        if best is None or result.log_likelihood > best.log_likelihood:
-            best = result
+    with one_blas_thread():
+        for _ in range(n_init):
+            labels, _ = kmeans(Z, n_components, rng)
+            start = init_from_partition(Z, labels, n_components, reg_covar)
+            result = em(Z, *start, reg_covar=reg_covar, tol=tol, max_iter=max_iter)
+            if best is None or result.log_likelihood > best.log_likelihood:
+                best = result
     means = best.means * scale + centre
     covariances = best.covariances * np.outer(scale, scale)[None, :, :]
     total = best.log_likelihood - X.shape[0] * float(np.sum(np.log(scale)))

@@ -323,3 +323,18 @@ def test_kmeans_tolerance_zero_runs_lloyd_to_its_fixed_point():
                             gmm.kmeans(X, 8, np.random.default_rng(1))):
         for k in range(8):
             np.testing.assert_allclose(centres[k], X[labels == k].mean(axis=0), atol=1e-12)
+
+
+def test_fits_run_blas_on_one_thread_and_restore_the_pools():
+    """EM's small products stall with a second BLAS thread on a busy machine (gmm.one_blas_thread)."""
+    from threadpoolctl import threadpool_info
+
+    def blas_threads() -> list[int]:
+        return [pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas"]
+
+    before = blas_threads()
+    with gmm.one_blas_thread():
+        assert blas_threads() and all(n == 1 for n in blas_threads())
+    assert blas_threads() == before
+    gmm.fit_gmm(three_blobs(0, n=200), 3, rng=0)
+    assert blas_threads() == before
