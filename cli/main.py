@@ -1,4 +1,4 @@
-"""The ``baxter-lfd`` command line: capture, fit, retarget, track, run, report, envs.
+"""The ``baxter-lfd`` command line: capture, fit, retarget, track, run, sweep, report, envs.
 
 Each command reads and writes files that the next one takes (``demos.npz`` -> ``model.npz``
 -> ``traj.npz`` -> ``metrics.json``); ``run`` chains them for a scenario. Results go to
@@ -691,11 +691,11 @@ def run(scenario: str | None, runs_dir: Path, overrides: tuple[str, ...], quiet:
         rerun_path: Path | None, spawn: bool) -> None:
     """Run a scenario end to end: capture -> fit -> retarget -> track, and check the results.
 
-    SCENARIO is a .toml file or the name of a bundled one (pour, pour_other_cup, pour_noisy, draw_sine,
-    draw_noisy, draw_moved, circle_payload); default: pour. Every run gets its own directory
-    RUNS_DIR/<name>-<time>/ with the demonstrations, the model, the trajectories, the tracking
-    series, metrics.json, run.rrd and manifest.json (versions, seeds, every parameter). Exit
-    code 1 if a check of the scenario fails.
+    SCENARIO is a .toml file or the name of a bundled one (pour, pour_other_cup, pour_noisy,
+    pour_table_map, draw_sine, draw_noisy, draw_moved, circle_payload); default: pour. Every run
+    gets its own directory RUNS_DIR/<name>-<time>/ with the demonstrations, the model, the
+    trajectories, the tracking series, metrics.json, run.rrd and manifest.json (versions, seeds,
+    every parameter). Exit code 1 if a check of the scenario fails.
 
     Reads: SCENARIO (scenarios/*.toml). Writes: RUNS_DIR/<name>-<time>/, --rerun.
 
@@ -738,6 +738,73 @@ def run(scenario: str | None, runs_dir: Path, overrides: tuple[str, ...], quiet:
 
 
 @cli.command(context_settings=CONTEXT)
+@click.argument("scenario", required=False, metavar="[SCENARIO]")
+@click.option("--grid", "grid", multiple=True, metavar="KEY=V1,V2,...",
+              help="Sweep an override key over values (TOML values; vectors in brackets: "
+                   "retarget.0.goal_cup=[0.7,0.1,-0.22],[0.8,0.2,-0.22]); KEY1+KEY2=... gives several keys the "
+                   "same value; repeatable: every combination runs.")
+@click.option("--set", "overrides", multiple=True, metavar="KEY=VALUE",
+              help="Override a scenario value in every case, as for run (repeatable).")
+@click.option("-o", "--output", "sweep_dir", type=click.Path(file_okay=False, path_type=Path),
+              help="Sweep directory (new or empty; default: sweeps/<name>-<time>).")
+@click.option("--address", metavar="ADDR", help="Run on the Ray cluster at ADDR (default: start a local Ray).")
+@click.option("--workers", type=click.IntRange(0), metavar="N",
+              help="Parallel cases (local Ray: its CPUs; default: all cores); 0: serially, without Ray.")
+@click.option("--serial", is_flag=True, help="Run the cases serially in this process, without Ray (--workers 0).")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar or case lines on stderr.")
+@click.option("--json", "as_json", is_flag=True, help="Print the results as JSON on stdout.")
+def sweep(scenario: str | None, grid: tuple[str, ...], overrides: tuple[str, ...], sweep_dir: Path | None,
+          address: str | None, workers: int | None, serial: bool, quiet: bool, as_json: bool) -> None:
+    """Run a scenario over a grid of overrides, the cases in parallel on Ray.
+
+    Every combination of the --grid values (and of the scenario's [sweep] grid) is one case:
+    'baxter-lfd run SCENARIO --set KEY=VALUE ...', validated before any case starts, run into
+    SWEEP_DIR/runs/case-NNN/. A case that fails is recorded and the sweep goes on. Exit code 1
+    if a case failed a check or raised an error. Linked keys KEY1+KEY2=V1,V2,... are one grid
+    axis that sets every key to the same value (the same syntax in [sweep] grid), e.g. a cup for
+    both the retarget and the tracking case; a --grid axis replaces the [sweep] axes sharing a key.
+
+    Needs Ray unless serial: pip install 'baxter-lfd[sweep]'.
+
+    Reads: SCENARIO. Writes: SWEEP_DIR/sweep.json (every row, the grid, versions, seeds),
+    SWEEP_DIR/sweep.csv (one row per case, flat columns), SWEEP_DIR/runs/.
+
+    \b
+    Examples:
+        baxter-lfd sweep circle_payload --grid seed=0,1 --grid cases.*.payload=0.0,0.94
+        baxter-lfd sweep pour --grid "retarget.0.goal_cup=[0.7,0.1,-0.22],[0.8,0.2,-0.22]" --workers 0
+        baxter-lfd sweep pour_other_cup --grid "retarget.0.goal_cup+cases.1.env_options.cup_pos=[0.75,0.13,-0.22]"
+        baxter-lfd sweep pour_table_map -o map && baxter-lfd report map
+    """
+    from .progress import Reporter
+    from .sweep import _import_ray, execute, format_rows, make_sweep_dir, plan_sweep
+
+    if serial and workers not in (None, 0):
+        raise BadInput("give --serial or --workers N, not both")
+    if serial:
+        workers = 0
+    if workers == 0 and address is not None:
+        raise BadInput("--address runs on Ray; it cannot be combined with --workers 0 or --serial")
+    plan = plan_sweep(scenario, grid, overrides)
+    if workers != 0:
+        _import_ray()
+    if sweep_dir is not None:
+        _check_output_dir(sweep_dir, "--output")
+    reporter = Reporter(quiet=quiet)
+    directory = make_sweep_dir(sweep_dir, plan.name)
+    reporter.stage(f"sweep: scenario {plan.name} ({plan.scenario_file}), {len(plan.cases)} cases into {directory}")
+    record = execute(plan, directory, workers=workers, address=address, reporter=reporter)
+    rows = record["rows"]
+    failed = [row for row in rows if row["status"] != "ok"]
+    verdict = "all cases passed" if not failed else f"{len(failed)} of {len(rows)} cases FAILED"
+    _emit(as_json, {"sweep_dir": str(directory), "rows": rows, "grid": record["grid"],
+                    "wall_time": record["wall_time"]},
+          f"sweep directory: {directory}\n{format_rows(rows, list(plan.grid))}\n{verdict}")
+    if failed:
+        raise click.exceptions.Exit(1)
+
+
+@cli.command(context_settings=CONTEXT)
 @click.argument("run_dir", type=click.Path(path_type=Path))
 @click.option("-o", "--output", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               help="Directory for the figures (default RUN_DIR/report).")
@@ -753,14 +820,20 @@ def report(run_dir: Path, out_dir: Path | None, quiet: bool, as_json: bool, reru
     \b
         pip install 'baxter-lfd[plots]'
 
-    Reads: RUN_DIR (from run; a complete run). Writes: PNG files into RUN_DIR/report or
-    --output; --rerun (the figures as images).
+    Given a sweep directory over pour cups (baxter-lfd sweep pour_table_map), it draws the
+    generalisation map instead (SWEEP_DIR/report/pour_map.png: the table from above, each cup
+    coloured by the share poured, failures marked by cause) and prints which cups passed.
+
+    Reads: RUN_DIR (from run; a complete run) or SWEEP_DIR. Writes: PNG files into RUN_DIR/report
+    or --output; --rerun (the figures as images).
 
     \b
-    Example: baxter-lfd report runs/pour-20261213-101500
+    Examples:
+        baxter-lfd report runs/pour-20261213-101500
+        baxter-lfd report sweeps/pour_table_map-20261217-101500
     """
     from .progress import Reporter
-    from .report import make_report
+    from .report import format_cup_map_summary, is_sweep_dir, make_cup_map, make_report
 
     reporter = Reporter(quiet=quiet)
     reporter.stage(f"report: {run_dir}")
@@ -768,12 +841,22 @@ def report(run_dir: Path, out_dir: Path | None, quiet: bool, as_json: bool, reru
         raise BadInput(f"{rerun_path}: inside the run directory; choose a file outside it")
     if run_dir.is_dir():
         _check_output_dir(out_dir if out_dir is not None else run_dir / "report", "report folder")
+    summary = None
     with _recording(rerun_path, spawn, f"report-{run_dir.name}", quiet) as recording:
-        with reporter.progress("  figures") as update:
-            paths = make_report(run_dir, out_dir, progress=update)
+        if is_sweep_dir(run_dir):
+            path, summary = make_cup_map(run_dir, out_dir)
+            paths = [path]
+        else:
+            with reporter.progress("  figures") as update:
+                paths = make_report(run_dir, out_dir, progress=update)
         for path in paths:
             recording.log_image(path.stem, path)
-    _emit(as_json, {"figures": [str(p) for p in paths]}, "\n".join(f"wrote {p}" for p in paths))
+    text = "\n".join(f"wrote {p}" for p in paths)
+    if summary is None:
+        _emit(as_json, {"figures": [str(p) for p in paths]}, text)
+    else:
+        _emit(as_json, {"figures": [str(p) for p in paths], "map": summary},
+              f"{format_cup_map_summary(summary)}\n{text}")
 
 
 #: Frames of these packages run as Python callbacks from C (llvmlite's object cache, used when

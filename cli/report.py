@@ -31,6 +31,12 @@ file                            paper       content
                                             the target curve in the legends
 =============================== =========== ========================================================
 
+``baxter-lfd report SWEEP_DIR`` on a sweep over cup positions of the pour (``pour_table_map``)
+draws the generalisation map instead (:func:`make_cup_map`): ``SWEEP_DIR/report/pour_map.png``,
+the table from above with each cup coloured by the share poured (0-100 %), failures marked by
+cause (retarget refused: reach, joint limit, tilt; tracking unstable; poured < 90 %), the
+demonstrated cup and a 12 cm circle around it; and :func:`format_cup_map_summary`'s text.
+
 Units are on every axis (time s, joint angles rad, errors mrad, torques N m, task space m or
 mm), panels are titled with the DOF names stored in the run (``left_s0`` ... for Baxter joints)
 and each figure's suptitle names the run, its scenario and task, and the tracking case.
@@ -66,7 +72,8 @@ if TYPE_CHECKING:                                   # matplotlib is optional
 
     from envs.tasks.draw import TargetPlacement
 
-__all__ = ["RunContents", "load_run", "make_report"]
+__all__ = ["CupResult", "RunContents", "format_cup_map_summary", "is_sweep_dir", "load_run", "make_cup_map",
+           "make_report", "summarise_cup_map"]
 
 MATPLOTLIB_HINT = "baxter-lfd report needs matplotlib: pip install 'baxter-lfd[plots]'"
 #: The paper's error band (rad), used when a tracking file stores none.
@@ -741,3 +748,279 @@ def make_report(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = 
         if progress is not None:
             progress(len(written), len(plan))
     return written
+
+
+# ----------------------------------------------------------------------------- the pour's generalisation map
+#: The map's figure, in ``SWEEP_DIR/report``.
+MAP_FILE = "pour_map.png"
+#: A cup passes the map when the pour puts at least this share of the spheres into it (-).
+MAP_POURED_MIN = 0.9
+#: Radius (m, in x-y) of the region around the demonstrated cup where retargeting should pour.
+MAP_NEAR = 0.12
+#: Failure causes of a cup (the keys of :attr:`CupResult.cause`) and their legend labels.
+MAP_CAUSES = {"reach": "refused: out of reach", "joint limit": "refused: joint limit",
+              "orientation": "refused: tilt (orientation)", "unstable": "tracking unstable",
+              "poured": f"poured < {MAP_POURED_MIN:.0%}", "error": "other error"}
+#: Phrases of :class:`envs.tasks.pour.UnreachableCupError`'s messages, for rows without a ``reason``.
+_REASON_PHRASES = {"out of reach for the pour": "reach", "within Baxter's joint limits": "joint limit",
+                   "out of reach with the pour's tilt": "orientation"}
+_MAP_MARKERS = {None: "o", "poured": "o", "unstable": "X", "reach": "^", "joint limit": "s",
+                "orientation": "D", "error": "*"}
+
+
+@dataclass(frozen=True)
+class CupResult:
+    """One cup of a pour sweep: ``cup`` (x, y, z) m, ``poured`` the share in the cup (0..1; None
+    when the case did not pour: refused or an error), ``cause`` None for a pass (stable and poured
+    >= :data:`MAP_POURED_MIN`) or a key of :data:`MAP_CAUSES`, ``distance`` (m, x-y) from the
+    demonstrated cup, ``case`` the sweep's case index and ``error`` the row's message."""
+
+    case: int
+    cup: tuple[float, float, float]
+    poured: float | None
+    cause: str | None
+    distance: float
+    error: str | None = None
+
+
+def is_sweep_dir(path: str | os.PathLike) -> bool:
+    """Whether ``path`` is a sweep directory (holds ``sweep.json``) rather than a run directory."""
+    from .sweep import SWEEP_JSON
+
+    return (Path(path) / SWEEP_JSON).is_file()
+
+
+def cup_axis(grid: Mapping[str, Any]) -> str:
+    """The sweep grid axis that places the cup: the first whose keys (linked ``KEY1+KEY2``) include a
+    retarget's ``goal_cup``, else a case's ``env_options.cup_pos``. InvalidInputError if none."""
+    from .scenario import linked_keys
+
+    for suffix in (".goal_cup", ".env_options.cup_pos"):
+        for axis in grid:
+            if any(key.endswith(suffix) for key in linked_keys(axis)):
+                return axis
+    raise InvalidInputError("not a sweep over cup positions (no grid key retarget.N.goal_cup or "
+                            "cases.N.env_options.cup_pos), so there is no pour map to draw")
+
+
+def _poured_case(metrics: Mapping[str, Any]) -> str | None:
+    """The first tracking case with a ``poured`` metric (``"<case>.poured"``), or None."""
+    return next((key.removesuffix(".poured") for key in metrics if key.endswith(".poured")), None)
+
+
+def _error_cause(row: Mapping[str, Any]) -> str:
+    """Why an error row failed: the retarget's ``reason`` (or its message's phrase), else ``"error"``."""
+    reason = row.get("reason")
+    if reason in MAP_CAUSES:
+        return str(reason)
+    message = str(row.get("error") or "")
+    return next((cause for phrase, cause in _REASON_PHRASES.items() if phrase in message), "error")
+
+
+def cup_result(row: Mapping[str, Any], axis: str, demonstrated: Sequence[float]) -> CupResult:
+    """A sweep row as a :class:`CupResult` (the cup from the row's ``axis`` override)."""
+    cup = tuple(float(v) for v in row["overrides"][axis])
+    distance = math.hypot(cup[0] - demonstrated[0], cup[1] - demonstrated[1])
+    metrics = row.get("metrics") or {}
+    case = _poured_case(metrics)
+    poured = metrics.get(f"{case}.poured") if case is not None else None
+    poured = float(poured) if isinstance(poured, (int, float)) and math.isfinite(poured) else None
+    if row["status"] == "error" or case is None:
+        cause: str | None = _error_cause(row)
+    elif metrics.get(f"{case}.stable") is False:
+        cause = "unstable"
+    elif poured is None or poured < MAP_POURED_MIN:
+        cause = "poured"
+    else:
+        cause = None
+    return CupResult(int(row["case"]), cup, poured, cause, distance, row.get("error"))  # type: ignore[arg-type]
+
+
+def load_cup_map(sweep_dir: str | os.PathLike) -> tuple[dict[str, Any], list[CupResult]]:
+    """A pour sweep's record (``sweep.json``) and its finished rows as cups, by case."""
+    from envs.tasks.pour import DEMONSTRATED_CUP
+
+    from .sweep import load_results
+
+    try:
+        record = load_results(sweep_dir)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InvalidInputError(f"{sweep_dir}: unreadable sweep file ({exc})") from None
+    try:
+        axis = cup_axis(record.get("grid") or {})
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"{sweep_dir}: {exc}") from None
+    rows = sorted(record.get("rows") or [], key=lambda row: row["case"])
+    if not rows:
+        raise InvalidInputError(f"{sweep_dir}: no finished cases to draw (sweep status {record.get('status')!r})")
+    return record, [cup_result(row, axis, DEMONSTRATED_CUP) for row in rows]
+
+
+def summarise_cup_map(cups: Sequence[CupResult], n_cases: int | None = None) -> dict[str, Any]:
+    """The map's numbers: ``n_cups`` (finished), ``n_cases`` (planned), ``n_passed``, ``near``
+    (cups within :data:`MAP_NEAR` m of the demonstrated cup: ``n``, ``passed``, ``share`` 0..1 or
+    None), ``passed`` (the cups, (x, y, z) m) and ``failures`` (``cup``, ``cause``, ``poured``,
+    ``distance`` m, ``case``, ``error``), each ordered by case."""
+    near = [cup for cup in cups if cup.distance <= MAP_NEAR + 1e-9]
+    near_passed = sum(cup.cause is None for cup in near)
+    return {
+        "n_cases": n_cases if n_cases is not None else len(cups), "n_cups": len(cups),
+        "n_passed": sum(cup.cause is None for cup in cups), "poured_min": MAP_POURED_MIN,
+        "near": {"radius": MAP_NEAR, "n": len(near), "passed": near_passed,
+                 "share": near_passed / len(near) if near else None},
+        "passed": [list(cup.cup) for cup in cups if cup.cause is None],
+        "failures": [{"case": cup.case, "cup": list(cup.cup), "cause": cup.cause, "poured": cup.poured,
+                      "distance": cup.distance, "error": cup.error} for cup in cups if cup.cause is not None],
+    }
+
+
+def _xy(cup: Sequence[float]) -> str:
+    return f"({cup[0]:.3f}, {cup[1]:.3f})"
+
+
+def format_cup_map_summary(summary: Mapping[str, Any]) -> str:
+    """The map's numbers as text: passes overall and near the demonstrated cup, the passed cups,
+    then each failing cup with its cause (and poured share, distance)."""
+    near = summary["near"]
+    share = "-" if near["share"] is None else f"{near['share']:.0%}"
+    unfinished = (f" ({summary['n_cases'] - summary['n_cups']} of {summary['n_cases']} cases did not finish)"
+                  if summary["n_cases"] > summary["n_cups"] else "")
+    lines = [f"pour map: {summary['n_passed']} of {summary['n_cups']} cups poured >= "
+             f"{summary['poured_min']:.0%}{unfinished}",
+             f"within {100 * near['radius']:.0f} cm of the demonstrated cup: {near['passed']} of {near['n']} "
+             f"cups ({share})",
+             "passed (x, y m): " + (", ".join(_xy(cup) for cup in summary["passed"]) or "none")]
+    if summary["failures"]:
+        lines.append("failed:")
+    for failure in summary["failures"]:
+        poured = "" if failure["poured"] is None else f", poured {failure['poured']:.0%}"
+        lines.append(f"  {_xy(failure['cup'])} {100 * failure['distance']:.1f} cm away: "
+                     f"{MAP_CAUSES[failure['cause']]}{poured}")
+    return "\n".join(lines)
+
+
+def _map_limits(cups: Sequence[CupResult], demonstrated: Sequence[float], margin: float = 0.08
+                ) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The plot's x and y ranges (m): the cups and the 12 cm circle, plus ``margin``."""
+    xs = [cup.cup[0] for cup in cups] + [demonstrated[0] - MAP_NEAR, demonstrated[0] + MAP_NEAR]
+    ys = [cup.cup[1] for cup in cups] + [demonstrated[1] - MAP_NEAR, demonstrated[1] + MAP_NEAR]
+    return (min(xs) - margin, max(xs) + margin), (min(ys) - margin, max(ys) + margin)
+
+
+def _draw_table(ax: Axes) -> Any:
+    """The table top seen from above (m, base frame); returns its patch for the legend."""
+    from matplotlib.patches import Rectangle
+
+    from envs.tasks.base import TABLE_CENTRE, TABLE_HALF
+
+    corner = (TABLE_CENTRE[0] - TABLE_HALF[0], TABLE_CENTRE[1] - TABLE_HALF[1])
+    patch = Rectangle(corner, 2 * TABLE_HALF[0], 2 * TABLE_HALF[1], facecolor="#efe6d8", edgecolor="#8c7b63",
+                      linewidth=1.2, zorder=0)
+    ax.add_patch(patch)
+    return patch
+
+
+def fig_cup_map(canvas: _Canvas, cups: Sequence[CupResult], title: str) -> Figure:
+    """The table from above (x, y in m, base frame): each cup coloured by its poured share (0-100 %),
+    failures marked by cause, the demonstrated cup starred with a 12 cm circle around it."""
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Circle
+
+    from envs.tasks.pour import DEMONSTRATED_CUP
+
+    fig = canvas.figure(7.2, 6.1, left=0.7, right=1.1, top=0.6, bottom=1.1)
+    ax = fig.add_subplot()
+    cmap, norm = _map_colours()
+    table = _draw_table(ax)
+    ax.add_patch(Circle(DEMONSTRATED_CUP[:2], MAP_NEAR, fill=False, linestyle="--", edgecolor="0.25",
+                        linewidth=1.0, zorder=1))
+    for cup in cups:
+        _draw_cup(ax, cup, cmap, norm)
+    ax.plot(*DEMONSTRATED_CUP[:2], marker="*", markersize=17, markerfacecolor="none", markeredgecolor="black",
+            markeredgewidth=1.2, linestyle="none", zorder=4)
+    (xlow, xhigh), (ylow, yhigh) = _map_limits(cups, DEMONSTRATED_CUP)
+    ax.set_xlim(xlow, xhigh)
+    ax.set_ylim(ylow, yhigh)
+    ax.set_aspect("equal", adjustable="box")
+    _style(ax, title="cups on the table, seen from above", xlabel="x (m, base frame)",
+           ylabel="y (m, base frame)")
+    bar = fig.colorbar(ScalarMappable(norm=norm, cmap=cmap), ax=ax, fraction=0.04, pad=0.02)
+    bar.set_label("poured into the cup (%)", fontsize=_LABEL_SIZE)
+    bar.ax.tick_params(labelsize=_TICK_SIZE)
+    handles = [table, Line2D([], [], marker="*", markersize=11, markerfacecolor="none", markeredgecolor="black",
+                             linestyle="none"),
+               Line2D([], [], linestyle="--", color="0.25"),
+               Line2D([], [], marker="o", color="tab:green", markeredgecolor="black", linestyle="none")]
+    labels = ["table top", "demonstrated cup", f"{100 * MAP_NEAR:.0f} cm around it",
+              f"poured >= {MAP_POURED_MIN:.0%} (colour: share)"]
+    for cause in MAP_CAUSES:
+        if any(cup.cause == cause for cup in cups):
+            handles.append(_cause_handle(cause))
+            labels.append(MAP_CAUSES[cause])
+    _legend(fig, None, handles, labels)
+    _suptitle(fig, title)
+    return fig
+
+
+def _map_colours() -> tuple[Any, Any]:
+    """The colour map of the poured share and its normalisation (0..100 %)."""
+    from matplotlib import colormaps
+    from matplotlib.colors import Normalize
+
+    return colormaps["RdYlGn"], Normalize(vmin=0.0, vmax=100.0)
+
+
+def _draw_cup(ax: Axes, cup: CupResult, cmap: Any, norm: Any) -> None:
+    """One cup: its marker (by cause), filled with its poured share's colour (grey if it did not
+    pour), and the share in % under it."""
+    face = cmap(norm(100 * cup.poured)) if cup.poured is not None else "0.65"
+    edge, width = _map_edge(cup.cause)
+    ax.plot(cup.cup[0], cup.cup[1], marker=_MAP_MARKERS[cup.cause], markersize=11, markerfacecolor=face,
+            markeredgecolor=edge, markeredgewidth=width, linestyle="none", zorder=3)
+    if cup.poured is not None:
+        ax.annotate(f"{100 * cup.poured:.0f}", (cup.cup[0], cup.cup[1]), xytext=(0, -11),
+                    textcoords="offset points", ha="center", va="top", fontsize=5.5, color="0.2", zorder=3)
+
+
+def _map_edge(cause: str | None) -> tuple[str, float]:
+    """Edge colour and width (pt) of a cup's marker: a bold ring marks a cup that poured < 90 %."""
+    return ("black", 2.6) if cause == "poured" else ("black", 0.8)
+
+
+def _cause_handle(cause: str) -> Any:
+    """The legend entry of a failure cause."""
+    from matplotlib.lines import Line2D
+
+    edge, width = _map_edge(cause)
+    face = "tab:orange" if cause in ("poured", "unstable") else "0.65"
+    return Line2D([], [], marker=_MAP_MARKERS[cause], markersize=8, markerfacecolor=face, markeredgecolor=edge,
+                  markeredgewidth=width, linestyle="none")
+
+
+def make_cup_map(sweep_dir: str | os.PathLike, out_dir: str | os.PathLike | None = None, *,
+                 dpi: int = 110) -> tuple[Path, dict[str, Any]]:
+    """Draw the pour's generalisation map of a sweep over cup positions.
+
+    ``sweep_dir`` is a directory of ``baxter-lfd sweep`` whose grid places the cup (e.g.
+    ``pour_table_map``: ``retarget.0.goal_cup+cases.0.env_options.cup_pos``); an unfinished
+    sweep draws its finished cases. The PNG goes to ``out_dir`` (default ``sweep_dir/report``)
+    as :data:`MAP_FILE`, atomically. Returns its path and :func:`summarise_cup_map`'s numbers.
+    Raises :class:`InvalidInputError` for a directory that is no such sweep, a bad ``dpi``, an
+    unwritable ``out_dir`` or a missing matplotlib.
+    """
+    dpi = check_int("dpi", dpi, minimum=1)
+    record, cups = load_cup_map(sweep_dir)
+    figure_type, canvas_type = _import_matplotlib()
+    canvas = _Canvas(figure_type, canvas_type, int(dpi))
+    summary = summarise_cup_map(cups, record.get("n_cases"))
+    target = Path(out_dir) if out_dir is not None else Path(sweep_dir) / artifacts.REPORT
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InvalidInputError(f"cannot create the report folder {target}: {exc.strerror or exc}") from None
+    path = output_path(target / MAP_FILE)
+    title = (f"sweep {Path(sweep_dir).resolve().name} | scenario {record.get('scenario')} | "
+             f"{summary['n_passed']} of {summary['n_cups']} cups poured >= {MAP_POURED_MIN:.0%}")
+    _save_png_atomic(fig_cup_map(canvas, cups, title), path, int(dpi))
+    return path, summary

@@ -77,6 +77,18 @@ Schema (every table and key; defaults in brackets)::
                                    # default curve it was drawn for)
     smoother_than_demos = true     # lower mean squared jerk of the drawn path than the demos (draw)
 
+    [sweep]                        # optional: the grid of ``baxter-lfd sweep`` (``run`` ignores it)
+    grid = { "seed" = [0, 1], "cases.*.payload" = [0.0, 0.94] }
+                                   # override key (quoted: it has dots) -> a non-empty list of values;
+                                   # a vector value is a list in the list ("retarget.0.goal_cup" =
+                                   # [[0.7, 0.1, -0.22], [0.8, 0.2, -0.22]]); every value must make a
+                                   # valid scenario on its own; the sweep runs every combination.
+                                   # Linked keys: "KEY1+KEY2" is one grid axis whose every value
+                                   # sets all its keys at once, e.g. the retargeted cup and the
+                                   # tracking case's cup ("retarget.0.goal_cup+cases.0.env_options.
+                                   # cup_pos" = [[0.755, 0.135, -0.22], ...]); a key may be in one
+                                   # axis only
+
 Overrides (``baxter-lfd run --set KEY=VALUE``): a dotted key (``capture.n_demos``,
 ``cases.0.duration``, ``cases.*.duration`` for every case) and a TOML value (``3``, ``2.5``,
 ``"lwr"``, ``[0.7, 0.3, -0.22]``), applied before validation.
@@ -86,6 +98,7 @@ from __future__ import annotations
 
 import copy
 import importlib.resources
+import json
 import math
 import re
 import tomllib
@@ -111,7 +124,8 @@ TRANSIENT = 4.0
 ENV_DEFAULT_DURATION = 20.0
 _NAME = re.compile(r"^[a-z0-9][a-z0-9_-]*$")
 
-_TOP = ("name", "description", "task", "seed", "capture", "fit", "retarget", "cases")
+_TOP = ("name", "description", "task", "seed", "capture", "fit", "retarget", "cases", "sweep")
+_SWEEP = ("grid",)
 _CAPTURE = ("source", "n_demos", "files", "arm", "shape", "sensor_noise")
 _FIT = ("method", "max_components", "bic_patience", "n_components", "n_init", "n_basis", "smoothing")
 _RETARGET = ("name", "goal", "goal_xyz", "goal_cup", "goal_cup_method", "move_to", "heading_deg", "start",
@@ -431,7 +445,80 @@ def validate_scenario(raw: Mapping[str, Any], source: str = "<scenario>",
     names = [c["name"] for c in out["cases"]]
     if len(set(names)) != len(names):
         check.fail("cases", f"names must be unique, got {names}")
+    if "sweep" in table:
+        out["sweep"] = _sweep(check, table["sweep"], {k: v for k, v in table.items() if k != "sweep"}, base)
     return out
+
+
+def _sweep(check: _Checker, raw: object, scenario: Mapping[str, Any], base: Path | None) -> dict[str, Any]:
+    """The ``[sweep]`` table: ``grid`` maps override keys to non-empty lists of values. Each value
+    is applied alone to the rest of the scenario (``scenario``, without ``[sweep]``) and the result
+    validated, so a key that is not an override key or a value out of range fails here, naming
+    ``sweep.grid.<key>``."""
+    table = check.table("sweep", raw, _SWEEP)
+    grid = check.table("sweep.grid", table.get("grid", {}), _any_keys(table.get("grid")))
+    try:
+        check_grid_axes(grid)
+    except InvalidInputError as exc:
+        check.fail("sweep.grid", str(exc))
+    for key, values in grid.items():
+        where = f"sweep.grid.{key}"
+        if not isinstance(values, list) or not values:
+            check.fail(where, f"must be a non-empty list of values, got {_type_name(values)} (quote a dotted "
+                              f"key: \"{key}\" = [...])")
+        for value in values:
+            try:
+                validate_scenario(apply_overrides(scenario, grid_sets(key, value)), check.source, base)
+            except ScenarioError as exc:
+                detail = str(exc).removeprefix(f"{check.source}: ")
+                check.fail(where, f"value {toml_value(value)}: {detail}")
+    return {"grid": grid}
+
+
+def linked_keys(axis: str) -> list[str]:
+    """The override keys of one sweep grid axis: ``"KEY1+KEY2"`` -> ``["KEY1", "KEY2"]`` (a plain
+    key -> ``[KEY]``). Raises :class:`InvalidInputError` for an empty or repeated key."""
+    keys = [key.strip() for key in axis.split("+")]
+    if not all(keys):
+        raise InvalidInputError(f"grid key {axis!r}: an empty key in a linked key (KEY1+KEY2)")
+    if len(set(keys)) != len(keys):
+        raise InvalidInputError(f"grid key {axis!r}: a key is linked to itself")
+    return keys
+
+
+def grid_sets(axis: str, value: Any) -> list[str]:
+    """The ``--set`` texts that give ``value`` to every key of the grid axis ``axis``."""
+    text = toml_value(value)
+    return [f"{key}={text}" for key in linked_keys(axis)]
+
+
+def check_grid_axes(axes: Sequence[str]) -> None:
+    """Every override key is in one grid axis at most (``seed`` and ``seed+fit.n_init`` clash).
+    Raises :class:`InvalidInputError`."""
+    owner: dict[str, str] = {}
+    for axis in axes:
+        for key in linked_keys(axis):
+            if key in owner:
+                raise InvalidInputError(f"grid key {key!r} is in two grid axes ({owner[key]!r} and {axis!r}); "
+                                        f"give it in one")
+            owner[key] = axis
+
+
+def toml_value(value: Any) -> str:
+    """``value`` (a number, boolean, string, list or table) as TOML text: what ``--set KEY=<text>``
+    reads back as ``value``."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value) if math.isfinite(value) else ("nan" if math.isnan(value) else
+                                                         ("inf" if value > 0 else "-inf"))
+    if isinstance(value, str):
+        return json.dumps(value)                        # a TOML basic string
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(toml_value(v) for v in value) + "]"
+    if isinstance(value, Mapping):
+        return "{" + ", ".join(f"{json.dumps(str(k))} = {toml_value(v)}" for k, v in value.items()) + "}"
+    raise ScenarioError(f"cannot write {_type_name(value)} {value!r} as a scenario value")
 
 
 def _parse_override(text: str) -> tuple[list[str], Any]:

@@ -17,7 +17,7 @@ from cli.main import cli, parse_env_option
 from dmp_pipeline import GMMDMP, DemoSet, Trajectory
 from dmp_pipeline.models import DMPModel
 
-COMMANDS = ("envs", "capture", "fit", "retarget", "track", "run", "report")
+COMMANDS = ("envs", "capture", "fit", "retarget", "track", "run", "report", "sweep")
 SCRIPT = Path(sys.executable).parent / "baxter-lfd"
 
 

@@ -24,7 +24,8 @@ from cli.scenario import (
 from dmp_pipeline import DemoSet, Trajectory
 from dmp_pipeline.models import DEFAULT_MAX_COMPONENTS, DMPModel
 
-BUNDLED = ("pour", "pour_other_cup", "pour_noisy", "draw_sine", "draw_noisy", "draw_moved", "circle_payload")
+BUNDLED = ("pour", "pour_other_cup", "pour_noisy", "pour_table_map", "draw_sine", "draw_noisy", "draw_moved",
+           "circle_payload")
 
 
 def minimal(**changes) -> dict:
@@ -149,7 +150,7 @@ def test_bad_files(tmp_path):
     broken.write_text("name = \n")
     with pytest.raises(ScenarioError, match="not valid TOML"):
         load_scenario(broken)
-    bundled = "circle_payload, draw_moved, draw_noisy, draw_sine, pour, pour_noisy, pour_other_cup"
+    bundled = "circle_payload, draw_moved, draw_noisy, draw_sine, pour, pour_noisy, pour_other_cup, pour_table_map"
     with pytest.raises(ScenarioError, match=f"bundled scenarios: {bundled}"):
         find_scenario("juggling")
     assert find_scenario(None).name == "pour.toml"
