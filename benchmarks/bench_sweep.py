@@ -32,7 +32,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from _versions import package_version  # noqa: E402
 
-from cli.sweep import Plan, execute, make_sweep_dir, plan_sweep  # noqa: E402
+from cli.sweep import LOCAL_RAY_CONFIG, Plan, execute, make_sweep_dir, plan_sweep  # noqa: E402
 
 WORKERS = 2
 CASES = 8
@@ -67,7 +67,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         start = time.perf_counter()
-        ray.init(num_cpus=WORKERS, include_dashboard=False, logging_level=logging.WARNING, log_to_driver=False)
+        ray.init(num_cpus=WORKERS, include_dashboard=False, logging_level=logging.WARNING, log_to_driver=False,
+                 _system_config=LOCAL_RAY_CONFIG)
         ray.get([ray.remote(num_cpus=1)(lambda: None).remote() for _ in range(WORKERS)])
         ray_start = time.perf_counter() - start
         on_ray, ray_rows = _timed_sweep(plan, root, "ray", WORKERS)

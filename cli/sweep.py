@@ -271,6 +271,13 @@ def _import_ray() -> Any:
     return ray
 
 
+#: System config of the local Ray a sweep starts. Ray nices its workers to 15 by default (they
+#: are background work to it); a sweep's cases are the user's foreground work, and niced workers
+#: lose their CPU to any other process: the 8-case benchmark fell from 1.6-1.7x to 0.96-1.17x
+#: against a serial run while another job shared the 2 cores. A cluster (--address) keeps its own.
+LOCAL_RAY_CONFIG = {"worker_niceness": 0}
+
+
 def start_ray(workers: int | None, address: str | None) -> tuple[Any, bool, int]:
     """Connect to Ray: ``(ray, started_here, cpus)``. Without ``address`` a local Ray with
     ``workers`` CPUs (default: all cores), quiet, without dashboard; with one, that cluster. A Ray
@@ -282,7 +289,7 @@ def start_ray(workers: int | None, address: str | None) -> tuple[Any, bool, int]
              "configure_logging": True}
     if address is None:
         cpus = workers or os.cpu_count() or 1
-        ray.init(num_cpus=cpus, **quiet)
+        ray.init(num_cpus=cpus, _system_config=LOCAL_RAY_CONFIG, **quiet)
     else:
         try:
             ray.init(address=address, **quiet)
