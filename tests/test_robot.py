@@ -373,3 +373,27 @@ def test_ik_leaves_simulation_data_untouched(model: mujoco.MjModel) -> None:
     before = physics.data.qpos.copy()
     IKSolver(model).solve_pose(np.array([0.6, 0.3, 0.1]), GRIPPER_DOWN)
     np.testing.assert_array_equal(physics.data.qpos, before)
+
+
+@pytest.mark.parametrize("env_id", ["BaxterPour-v0", "BaxterDraw-v0"])
+def test_holding_torque_equals_the_full_forward_pass(env_id) -> None:
+    """holding_torque runs only kinematics, com positions, RNE and the passive forces; it must give
+    what mj_forward's qfrc_bias - qfrc_gravcomp gives at zero velocity, in scenes with contacts."""
+    import gymnasium as gym
+
+    import envs  # noqa: F401  (registers the environments)
+
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    physics = env.unwrapped.physics
+    full = mujoco.MjData(physics.model)
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        q = rng.uniform(-1.0, 1.0, 7)
+        full.qpos[:] = physics.data.qpos
+        full.qvel[:] = 0.0
+        full.qpos[physics.handles.qpos_adr] = q
+        mujoco.mj_forward(physics.model, full)
+        dof = physics.handles.dof_adr
+        np.testing.assert_array_equal(physics.holding_torque(q), full.qfrc_bias[dof] - full.qfrc_gravcomp[dof])
+    env.close()
