@@ -122,8 +122,8 @@ handwriting's jitter in the forcing targets; the 5 % floor recovers what a fixed
 gave without noise and keeps GCV's choice under noise. Cross-validation across demos rewards
 blurring (the demos' timing differs), so it oversmooths. Patience 6 buys 0.4 % without noise for
 50 % more fit time and more choices at the cap. [2] median seconds per fit, range over noise
-levels, with the machine shared (load 2.5-3). [3] the library defaults since issue 11: 0 % noise
-ratio of medians 1.009 against mp_mean1000 (target <= 1: not met), 1 % noise 0.343 (met; 0.941
+levels, with the machine shared (load 2.5-3). [3] the first defaults of issue 11 (the third round has today's):
+0 % noise ratio of medians 1.009 against mp_mean1000 (target <= 1: not met), 1 % noise 0.343 (met; 0.941
 against mp_mean100), better than one-demo LWR on 26/26 at both levels. Adding the unit-scaling
 rule ``amplitude_consistency=0.5`` (``dmp_pipeline.models``) left the medians unchanged (0.0575,
 0.0612) and lowered the means (0.0621 -> 0.0606, 0.0659 -> 0.0646; mp_mean1000: 0.0613, 0.2332):

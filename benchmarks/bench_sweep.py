@@ -21,7 +21,6 @@ The rows of the two sweeps must agree (metrics, not timings): the benchmark chec
 from __future__ import annotations
 
 import argparse
-import logging
 import os
 import platform
 import tempfile
@@ -32,7 +31,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from _versions import package_version  # noqa: E402
 
-from cli.sweep import LOCAL_RAY_CONFIG, Plan, execute, make_sweep_dir, plan_sweep  # noqa: E402
+from cli.sweep import Plan, execute, make_sweep_dir, plan_sweep, start_ray  # noqa: E402
 
 WORKERS = 2
 CASES = 8
@@ -62,13 +61,10 @@ def main() -> None:
           f"load average {os.getloadavg()[0]:.2f}")
     plan = plan_sweep("circle_payload", {"seed": list(range(CASES))}, [f"cases.*.duration={duration}"])
     print(f"{CASES} cases: circle_payload (rbfnn, no-nn, computed torque; {duration:g} s circles), seeds 0-7")
-    import ray
-
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
         start = time.perf_counter()
-        ray.init(num_cpus=WORKERS, include_dashboard=False, logging_level=logging.WARNING, log_to_driver=False,
-                 _system_config=LOCAL_RAY_CONFIG)
+        ray, _, _ = start_ray(WORKERS, None)             # the sweep command's own local Ray
         ray.get([ray.remote(num_cpus=1)(lambda: None).remote() for _ in range(WORKERS)])
         ray_start = time.perf_counter() - start
         on_ray, ray_rows = _timed_sweep(plan, root, "ray", WORKERS)

@@ -571,14 +571,24 @@ def apply_overrides(raw: Mapping[str, Any], overrides: Sequence[str]) -> dict[st
 def load_scenario(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, Any]:
     """Read, override and validate a scenario file. Raises :class:`ScenarioError`."""
     path = Path(path)
+    return validate_overridden(read_scenario(path), overrides, path)
+
+
+def read_scenario(path: Path) -> dict[str, Any]:
+    """The raw TOML table of a scenario file (not validated). Raises :class:`ScenarioError`."""
     if not path.is_file():
         raise ScenarioError(f"{path}: no such scenario file")
     try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{path}: cannot read ({exc})") from None
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML ({exc})") from None
+
+
+def validate_overridden(raw: Mapping[str, Any], overrides: Sequence[str], path: Path) -> dict[str, Any]:
+    """:func:`validate_scenario` of ``raw`` (read from ``path``) with ``overrides`` (``--set``
+    texts) applied; an error a ``--set`` caused names it."""
     try:
         return validate_scenario(apply_overrides(raw, overrides), str(path), path.parent)
     except ScenarioError as exc:

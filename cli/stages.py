@@ -245,9 +245,9 @@ def robot_model(env_id: str | None = None):
     """An environment's MuJoCo model (cached; IK in its scene, the geometry of its 3-D view), or
     the bare robot's for ``None``."""
     if env_id is None:
-        from envs.robot import BaxterConfig, build_model
+        from envs.robot import bare_robot_model
 
-        return build_model(BaxterConfig())
+        return bare_robot_model()
     import gymnasium as gym
 
     import envs  # noqa: F401  (registers the environments)

@@ -35,6 +35,7 @@ Python entry point::
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import datetime as dt
 import io
@@ -61,8 +62,9 @@ from .scenario import (
     find_scenario,
     grid_sets,
     linked_keys,
-    load_scenario,
+    read_scenario,
     toml_value,
+    validate_overridden,
 )
 
 SWEEP_FORMAT = "baxter-lfd/sweep"
@@ -163,7 +165,9 @@ def plan_sweep(scenario: str | os.PathLike | None, grid: Mapping[str, Sequence[A
     (a mapping key -> values, or ``--grid`` texts) and every case's scenario. Raises
     :class:`InvalidInputError` (one line naming the case and the key) before anything runs."""
     path = find_scenario(None if scenario is None else str(scenario))
-    base = load_scenario(path, sets)
+    raw = read_scenario(path)
+    base = validate_overridden(raw, sets, path)              # also validates the [sweep] grid, once
+    cases_raw = {key: value for key, value in raw.items() if key != "sweep"}
     file_grid = base.get("sweep", {}).get("grid", {})
     if isinstance(grid, Mapping):
         given = {k: _values(k, v) for k, v in grid.items()}
@@ -175,7 +179,7 @@ def plan_sweep(scenario: str | os.PathLike | None, grid: Mapping[str, Sequence[A
     for index, overrides in enumerate(expand_grid(merged)):
         case_sets = [*sets, *(text for axis, value in overrides.items() for text in grid_sets(axis, value))]
         try:
-            config = load_scenario(path, case_sets)
+            config = validate_overridden(cases_raw, case_sets, path)
         except ScenarioError as exc:
             message = str(exc).replace("(from --set ", "(from ")
             raise ScenarioError(f"sweep case {index} ({_describe(overrides)}): {message}") from None
@@ -293,7 +297,7 @@ def start_ray(workers: int | None, address: str | None) -> tuple[Any, bool, int]
     else:
         try:
             ray.init(address=address, **quiet)
-        except ConnectionError as exc:
+        except (ConnectionError, ValueError, RuntimeError) as exc:
             raise InvalidInputError(f"--address {address}: cannot connect to Ray ({exc})") from None
         cpus = int(ray.cluster_resources().get("CPU", 1))
     return ray, True, cpus
@@ -438,18 +442,20 @@ def execute(plan: Plan, sweep_dir: Path, *, workers: int | None = None, address:
         "n_cases": len(plan.cases), "backend": "serial" if workers == 0 else "ray", "address": address,
         "workers": workers, "created": dt.datetime.now().astimezone().isoformat(timespec="seconds"),
         "command": sys.argv, **_software(), "rows": []}
-    write_results(sweep_dir, record)
     ray, started = None, False
+    if workers != 0:
+        # before anything is written: a missing Ray or a bad --address leaves sweep_dir empty, so
+        # the same command can be run again
+        reporter.stage("sweep: starting Ray" if address is None else f"sweep: connecting to Ray at {address}")
+        ray, started, cpus = start_ray(workers, address)
+        record["workers"] = workers or cpus
+    write_results(sweep_dir, record)
     try:
-        if workers == 0:
-            results = run_serial(plan, sweep_dir)
-        else:
-            reporter.stage("sweep: starting Ray" if address is None else f"sweep: connecting to Ray at {address}")
-            ray, started, cpus = start_ray(workers, address)
-            record["workers"] = workers or cpus
-            results = run_on_ray(plan, sweep_dir, ray, limit=workers or cpus)
+        results = (run_serial(plan, sweep_dir) if ray is None
+                   else run_on_ray(plan, sweep_dir, ray, limit=record["workers"]))
         reporter.stage(f"sweep: {len(plan.cases)} cases of {plan.name} on {_backend(record)}")
-        with reporter.progress("  cases") as update:
+        # closing() cancels the pending Ray tasks before Ray is shut down, whatever ends the loop
+        with contextlib.closing(results), reporter.progress("  cases") as update:
             update(0, len(plan.cases))
             for done, (index, result) in enumerate(results, start=1):
                 row = _row(plan, sweep_dir, index, result)

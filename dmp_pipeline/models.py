@@ -30,8 +30,7 @@ Shared behaviour (:class:`DMPModel`):
   the default at first. Measured (LASA leave-one-out, all 26 shapes x 7 folds, with the 7 %
   smoothing floor): medians 0.0564 -> 0.0554 clean and 0.0617 -> 0.0592 at 1 % noise going from
   c = 0.5 to 1.0 (c = 0.5 against no rule: GShape 0.106 -> 0.073, PShape 0.068 -> 0.062 clean).
-  Under
-  unit scaling A is replaced by 1 in both eq. (5) and eq. (4): the forcing term is learned in
+  Under unit scaling A is replaced by 1 in both eq. (5) and eq. (4): the forcing term is learned in
   absolute units and the demonstrated motion of that DOF is reproduced as it was (a held joint stays
   held, a joint that returns near its start keeps its excursion) instead of
   being divided by ~0 or flipping sign between demonstrations. Such DOFs are
@@ -404,7 +403,8 @@ class GMMDMP(DMPModel):
         reaches is warned about (:class:`~dmp_pipeline.errors.ModelSelectionWarning`,
         ``bic_at_cap_``): then the cap, not BIC, chose the model. Why 30 (issue 11, LASA
         leave-one-out, ``benchmarks/bench_generalisation.py``): with 10, BIC's choice was the cap
-        in 52-85 % of the fits; with 30 and patience 3, in 4-7 %.
+        in 52-85 % of the fits; with 30 and patience 3, in 7-10 % (4-7 % with the first 5 % smoothing
+        floor).
     bic_patience : int or None, default :data:`DEFAULT_BIC_PATIENCE` (3)
         Stop a DOF's sweep once BIC has not improved for this many consecutive K (the choice
         is then interior), so a large ``max_components`` costs only the K up to BIC's minimum

@@ -144,6 +144,18 @@ def test_without_ray_the_error_names_the_extra(tiny, tmp_path, monkeypatch):
     assert not (tmp_path / "s").exists()
 
 
+def test_a_sweep_that_cannot_start_ray_leaves_its_directory_empty_for_the_retry(tiny, tmp_path, monkeypatch):
+    """Ray is started before sweep.json is first written: a missing Ray (or a bad --address) must
+    not leave a record that makes the same -o refuse the next attempt."""
+    from cli.sweep import run_sweep
+    from dmp_pipeline.errors import InvalidInputError
+
+    monkeypatch.setitem(sys.modules, "ray", None)
+    with pytest.raises(InvalidInputError, match="baxter-lfd"):
+        run_sweep(tiny, sweep_dir=tmp_path / "s", workers=2)
+    assert not (tmp_path / "s").exists() or not any((tmp_path / "s").iterdir())
+
+
 def test_the_command_line_does_not_import_ray_at_start_up():
     code = "import sys, cli.main; assert 'ray' not in sys.modules and 'numpy' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)

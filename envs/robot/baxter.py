@@ -74,6 +74,7 @@ Usage
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -536,6 +537,13 @@ class BaxterHandles:
     payload_body_id: int
     hand_body_id: int
     gravity_compensation: bool
+
+
+@functools.lru_cache(maxsize=1)
+def bare_robot_model() -> mujoco.MjModel:
+    """The bare robot's compiled model, built once per process (read-only use: kinematics, IK; every
+    Baxter environment has the same kinematics)."""
+    return build_model(BaxterConfig())
 
 
 def _id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str) -> int:

@@ -129,12 +129,11 @@ from ..robot import (
     JOINT_NAMES,
     PAYLOAD_BODY,
     TOOL_SITE,
-    BaxterConfig,
     BaxterPhysics,
     IKSolution,
     IKSolver,
     UnreachableTargetError,
-    build_model,
+    bare_robot_model,
     get_handles,
 )
 from ..robot.baxter import ARM_JOINTS, LEFT_ARM_MOUNT_RPY, LEFT_ARM_MOUNT_XYZ
@@ -300,12 +299,6 @@ class UnreachableCupError(UnreachableTargetError):
         self.args = (message,)
 
 
-@lru_cache(maxsize=1)
-def _bare_robot_model() -> mujoco.MjModel:
-    """The bare robot's compiled model (cached): the kinematics of every Baxter environment."""
-    return build_model(BaxterConfig())
-
-
 def _yaw_rotation(angle: float) -> np.ndarray:
     """Rotation (3, 3) by ``angle`` rad about the vertical (base z) axis."""
     c, s = math.cos(angle), math.sin(angle)
@@ -388,15 +381,15 @@ class ArmReach:
         return math.hypot(radius - self.shoulder_radius, float(wrist[2]) - self.shoulder_z)
 
 
-def _joints_at_limits(q: np.ndarray, limits: np.ndarray, tolerance: float = 1e-6) -> list[str]:
-    """Descriptions ("left_s0 at its lower limit -1.7017 rad") of the joints of ``q`` (7,) rad
-    within ``tolerance`` rad of their ``limits`` (7, 2) rad."""
+def _joints_at_limits(q: np.ndarray, limits: np.ndarray, tolerance: float = 1e-6) -> list[tuple[str, str]]:
+    """``(name, description)`` ("left_s0", "left_s0 at its lower limit -1.7017 rad") of the joints
+    of ``q`` (7,) rad within ``tolerance`` rad of their ``limits`` (7, 2) rad."""
     found = []
     for name, value, (low, high) in zip(JOINT_NAMES, q, limits, strict=True):
         if value <= low + tolerance:
-            found.append(f"{name} at its lower limit {low:.4f} rad")
+            found.append((name, f"{name} at its lower limit {low:.4f} rad"))
         elif value >= high - tolerance:
-            found.append(f"{name} at its upper limit {high:.4f} rad")
+            found.append((name, f"{name} at its upper limit {high:.4f} rad"))
     return found
 
 
@@ -416,8 +409,8 @@ def _unreachable_cup(cup: np.ndarray, target: np.ndarray, rotation: np.ndarray, 
     at_limits = _joints_at_limits(solution.qpos, limits)
     if at_limits:
         message = (f"{where} cannot be poured into within Baxter's joint limits: IK stops with "
-                   f"{', '.join(at_limits)} ({residual})")
-        joints = tuple(text.split(" ", 1)[0] for text in at_limits)
+                   f"{', '.join(text for _, text in at_limits)} ({residual})")
+        joints = tuple(name for name, _ in at_limits)
         return UnreachableCupError(cup, target, solution.err_norm, solution.rot_err, "joint limit", joints,
                                    message)
     message = (f"{where} is out of reach with the pour's tilt: the wrist is within the arm's "
@@ -457,7 +450,7 @@ def retarget_goal_ik(goal: ArrayLike, cup_pos: ArrayLike, demonstrated_cup: Arra
         out of the arm's reach, with the distances; joints at their limits, which; or the tilt)
         and gives the IK residuals (mm, rad).
     """
-    model = _bare_robot_model() if model is None else model
+    model = bare_robot_model() if model is None else model
     goal = check_vector("goal", goal, 7)
     cup = check_vector("cup_pos", cup_pos, 3)
     demonstrated = check_vector("demonstrated_cup", demonstrated_cup, 3)
