@@ -2,8 +2,9 @@
 
 Pure array functions on data ``X`` of shape (N, 2) whose columns are the DMP
 phase and the forcing value, ``[xi_3, f]``. The 2x2 covariances are inverted
-and their determinants taken in closed form, vectorised over components, which
-is what makes the BIC sweep fast.
+and their determinants taken in closed form, and the inner loops of k-means and
+EM are compiled (:mod:`._gmm_kernels`, numba), which is what makes the BIC sweep
+fast.
 
 Numerical choices (the paper is silent on them):
 
@@ -33,12 +34,12 @@ from dataclasses import dataclass
 import numpy as np
 from threadpoolctl import ThreadpoolController
 
+from . import _gmm_kernels as _kernels
 from .errors import ConvergenceWarning, InvalidInputError
 from .validation import check_int
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
 _EPS = 10.0 * np.finfo(float).eps
-_UNDERFLOW = 1e-30   # a float32 normaliser below this is recomputed in float64 (em)
 
 
 @functools.lru_cache(maxsize=1)
@@ -119,96 +120,36 @@ def kmeans(X: np.ndarray, n_clusters: int, rng: np.random.Generator,
     n = X.shape[0]
     x0 = np.ascontiguousarray(X[:, 0], dtype=float)
     x1 = np.ascontiguousarray(X[:, 1], dtype=float)
-    centres = np.empty((n_clusters, 2))
-    centres[0] = X[rng.integers(n)]
-    closest = (x0 - centres[0, 0]) ** 2 + (x1 - centres[0, 1]) ** 2
     trials = 2 + int(np.log(n_clusters))          # greedy k-means++, as scikit-learn does
-    for k in range(1, n_clusters):
-        total = closest.sum()
-        if total <= 0.0:
-            centres[k] = X[rng.integers(n)]
-            continue
-        picks = np.minimum(np.searchsorted(np.cumsum(closest), rng.random(trials) * total), n - 1)
-        candidate_distances = (x0[None, :] - x0[picks][:, None]) ** 2
-        candidate_distances += (x1[None, :] - x1[picks][:, None]) ** 2
-        np.minimum(closest[None, :], candidate_distances, out=candidate_distances)
-        best = int(np.argmin(candidate_distances.sum(axis=1)))
-        centres[k] = X[picks[best]]
-        closest = candidate_distances[best]
-    threshold = tol * float(np.mean(X.var(axis=0)))
-    labels = np.full(n, -1)
-    for _ in range(max_iter):
-        distances = (x0[None, :] - centres[:, 0:1]) ** 2        # (K, N)
-        distances += (x1[None, :] - centres[:, 1:2]) ** 2
-        new_labels = np.argmin(distances, axis=0)
-        if np.array_equal(new_labels, labels):
-            break
-        labels = new_labels
-        counts = np.bincount(labels, minlength=n_clusters)
-        if np.any(counts == 0):
-            # re-seed each empty cluster with a distinct point far from its centre, taken
-            # from a cluster that keeps at least one member
-            spread = distances[labels, np.arange(n)]
-            for k in np.flatnonzero(counts == 0):
-                spread[counts[labels] <= 1] = -np.inf
-                far = int(np.argmax(spread))
-                if not np.isfinite(spread[far]):
-                    break
-                counts[labels[far]] -= 1
-                labels[far] = k
-                counts[k] = 1
-                spread[far] = -np.inf
-        counts = np.maximum(counts, 1)
-        previous = centres.copy()
-        centres[:, 0] = np.bincount(labels, weights=x0, minlength=n_clusters) / counts
-        centres[:, 1] = np.bincount(labels, weights=x1, minlength=n_clusters) / counts
-        if np.sum((centres - previous) ** 2) <= threshold:
-            break
+    first = int(rng.integers(n))
+    uniforms = rng.random((n_clusters - 1, trials))
+    centres = np.empty((n_clusters, 2))
+    _kernels.kmeans_plus_plus(x0, x1, first, uniforms, centres)
+    labels = np.empty(n, dtype=np.int64)
+    threshold = tol * 0.5 * (float(x0.var()) + float(x1.var()))
+    _kernels.lloyd(x0, x1, centres, labels, threshold, int(max_iter))
     return labels, centres
 
 
 def init_from_partition(X: np.ndarray, labels: np.ndarray, n_components: int,
                         reg_covar: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Initial weights, means and covariances from a partition: eqs. (13)-(14)."""
-    counts = np.bincount(labels, minlength=n_components).astype(float)
-    weights = counts / counts.sum()
-    means = np.stack([np.bincount(labels, weights=X[:, d], minlength=n_components)
-                      for d in range(2)], axis=1) / np.maximum(counts, 1.0)[:, None]
-    covariances = np.empty((n_components, 2, 2))
-    for k in range(n_components):
-        members = X[labels == k] - means[k]
-        covariances[k] = members.T @ members / max(members.shape[0], 1)
-    covariances[:, 0, 0] += reg_covar
-    covariances[:, 1, 1] += reg_covar
-    return weights, means, covariances
+    """Initial weights, means and covariances from a partition: eqs. (13)-(14).
+
+    ``reg_covar`` is added to the diagonal of every covariance."""
+    params = np.empty((6, n_components))
+    _kernels.partition_moments(np.ascontiguousarray(X[:, 0], dtype=float),
+                               np.ascontiguousarray(X[:, 1], dtype=float),
+                               np.ascontiguousarray(labels, dtype=np.int64), params)
+    return params[0], params[1:3].T.copy(), _covariances(params[3], params[4], params[5], reg_covar)
 
 
-def _log_density_coefficients(weights: np.ndarray, m0: np.ndarray, m1: np.ndarray,
-                              a: np.ndarray, b: np.ndarray, c: np.ndarray,
-                              out: np.ndarray) -> float:
-    """Fill ``out`` (K, 6) so that ``out @ features = log(alpha_k N(x; mu_k, Sigma_k)) - shift``.
-
-    Expands the quadratic form of eq. (11) with the precision matrix
-    P = Sigma^-1 (2x2, closed form), so one matrix product with the quadratic
-    features [x0^2, x0 x1, x1^2, x0, x1, 1] evaluates every component at every sample.
-    Inputs are per component (K,): weights alpha, means (m0, m1), covariance
-    entries [[a, b], [b, c]]. ``shift`` (returned) is the largest peak value
-    ``max_k log(alpha_k N(mu_k; mu_k, Sigma_k))``, so every shifted log density is
-    <= 0 and its exponential cannot overflow.
-    """
-    det = a * c - b * b
-    p00, p01, p11 = c / det, -b / det, a / det
-    l0 = p00 * m0 + p01 * m1
-    l1 = p01 * m0 + p11 * m1
-    peak = np.log(weights) - _LOG_2PI - 0.5 * np.log(det)
-    shift = float(peak.max())
-    out[:, 0] = -0.5 * p00
-    out[:, 1] = -p01
-    out[:, 2] = -0.5 * p11
-    out[:, 3] = l0
-    out[:, 4] = l1
-    out[:, 5] = peak - shift - 0.5 * (m0 * l0 + m1 * l1)
-    return shift
+def _covariances(a: np.ndarray, b: np.ndarray, c: np.ndarray, reg_covar: float = 0.0) -> np.ndarray:
+    """(K, 2, 2) covariance matrices [[a + reg_covar, b], [b, c + reg_covar]] from (K,) entries."""
+    covariances = np.empty((a.size, 2, 2))
+    covariances[:, 0, 0] = a + reg_covar
+    covariances[:, 0, 1] = covariances[:, 1, 0] = b
+    covariances[:, 1, 1] = c + reg_covar
+    return covariances
 
 
 def component_log_density(X: np.ndarray, means: np.ndarray,
@@ -227,11 +168,22 @@ def component_log_density(X: np.ndarray, means: np.ndarray,
 
 def log_likelihood(X: np.ndarray, weights: np.ndarray, means: np.ndarray,
                    covariances: np.ndarray) -> float:
-    """Total log-likelihood log p(X | pi) of the mixture, eq. (15)."""
+    """Total log-likelihood log p(X | pi) of the mixture, eq. (15), in float64."""
     X = _check_data(X)
-    log_weighted = component_log_density(X, means, covariances) + np.log(weights)[:, None]
-    peak = log_weighted.max(axis=0)
-    return float(np.sum(peak + np.log(np.exp(log_weighted - peak).sum(axis=0))))
+    return _kernels.log_likelihood(np.ascontiguousarray(X[:, 0], dtype=float),
+                                   np.ascontiguousarray(X[:, 1], dtype=float),
+                                   _parameter_rows(weights, means, covariances))
+
+
+def _parameter_rows(weights: np.ndarray, means: np.ndarray, covariances: np.ndarray) -> np.ndarray:
+    """The kernels' (6, K) parameter layout: rows weight, mean x0, mean x1, S00, S01, S11."""
+    params = np.empty((6, np.size(weights)))
+    params[0] = weights
+    params[1:3] = np.asarray(means).T
+    params[3] = covariances[:, 0, 0]
+    params[4] = covariances[:, 0, 1]
+    params[5] = covariances[:, 1, 1]
+    return params
 
 
 def em(X: np.ndarray, weights: np.ndarray, means: np.ndarray, covariances: np.ndarray, *,
@@ -241,20 +193,19 @@ def em(X: np.ndarray, weights: np.ndarray, means: np.ndarray, covariances: np.nd
     ``X`` (N, 2), best standardised (the quadratic forms are expanded, which is
     accurate for data of unit scale); ``weights`` (K,), ``means`` (K, 2),
     ``covariances`` (K, 2, 2). Stops when the mean log-likelihood per sample
-    changes by less than ``tol``. Both steps are matrix products with the
-    quadratic features of the data: E-step ``coef @ features`` (K, N), M-step
-    ``responsibilities @ (features / norm).T`` (the weighted sufficient statistics;
-    dividing the (6, N) features by each sample's normaliser instead of the (K, N)
-    responsibilities saves a pass over the largest array).
+    changes by less than ``tol``. Each iteration is three passes over the data
+    (:mod:`._gmm_kernels`): the shifted log densities ``coef @ features`` (K, N) with
+    the quadratic features [x0^2, x0 x1, x1^2, x0, x1, 1] of the data, their
+    exponentials (numpy), then one compiled pass for each sample's normaliser, the
+    log-likelihood and the M-step's responsibility-weighted sums of the features.
 
-    The E-step runs in float32 (log densities, exponentials, each sample's normaliser
-    over the K components and its log): relative error ~1e-6 in the responsibilities,
-    far below the EM tolerance, at half the memory traffic of float64; the
-    log-likelihood's sum over samples and the M-step are accumulated in float64, and
-    the log-likelihood returned is recomputed in float64. The log densities are
-    shifted by one scalar, the largest component peak
-    (see :func:`_log_density_coefficients`), instead of by each sample's maximum,
-    which saves two more passes; samples whose shifted densities all underflow
+    The E-step runs in float32 (log densities and exponentials): relative error ~1e-6
+    in the responsibilities, far below the EM tolerance, at half the memory traffic of
+    float64; the normalisers, the log-likelihood and the M-step are accumulated in
+    float64, and the log-likelihood returned is recomputed in float64 with each
+    sample's own maximum. Inside the loop the log densities are shifted by one scalar,
+    the largest component peak (see :func:`._gmm_kernels.log_density_coefficients`),
+    instead of by each sample's maximum; samples whose shifted densities all underflow
     (normaliser below 1e-30, far from every component) are recomputed exactly in
     float64 with their own maximum, so the result does not depend on the shortcut.
     """
@@ -262,63 +213,28 @@ def em(X: np.ndarray, weights: np.ndarray, means: np.ndarray, covariances: np.nd
     n_components = weights.size
     features = np.ascontiguousarray(_quadratic_features(X).T)      # (6, N) float64
     features32 = features.astype(np.float32)
-    w = weights.astype(float)
-    m0, m1 = means[:, 0].astype(float), means[:, 1].astype(float)
-    a = covariances[:, 0, 0].astype(float)
-    b = covariances[:, 0, 1].astype(float)
-    c = covariances[:, 1, 1].astype(float)
+    params = _parameter_rows(weights, means, covariances)
     coef = np.empty((n_components, 6))
     coef32 = np.empty((n_components, 6), dtype=np.float32)
     densities = np.empty((n_components, n), dtype=np.float32)
-    densities64 = np.empty((n_components, n))
-    floor = reg_covar * reg_covar
     previous = -np.inf
     converged = False
     n_iter = 0
     while n_iter < max_iter:
         n_iter += 1
-        shift = _log_density_coefficients(w, m0, m1, a, b, c, coef)
-        coef32[...] = coef
-        np.matmul(coef32, features32, out=densities)                 # shifted log densities
+        shift = _kernels.log_density_coefficients(params, coef, coef32)
+        _kernels.log_densities(coef32, features32, densities)        # shifted log densities
         np.exp(densities, out=densities)
-        norm = densities.sum(axis=0)                                 # (N,) float32
-        log_norm_sum = n * shift
-        if norm.min() < _UNDERFLOW:
-            far = np.flatnonzero(norm < _UNDERFLOW)
-            exact = coef @ features[:, far]
-            peak = exact.max(axis=0)
-            exact = np.exp(exact - peak)
-            densities[:, far] = exact
-            norm[far] = exact.sum(axis=0)
-            log_norm_sum += float(peak.sum())
-        mean_ll = (float(np.log(norm).sum(dtype=float)) + log_norm_sum) / n
-        if abs(mean_ll - previous) < tol:
-            converged = True
+        previous, converged = _kernels.em_pass(densities, features, coef, shift, previous, tol,
+                                               reg_covar, _EPS, params)
+        if converged:
             break
-        previous = mean_ll
-        # weighted sufficient statistics, (K, 6): sums of r * [x0^2, x0 x1, x1^2, x0, x1, 1]
-        densities64[...] = densities
-        stats = densities64 @ (features / norm).T
-        nk = stats[:, 5] + _EPS
-        w = nk / nk.sum()
-        m0 = stats[:, 3] / nk
-        m1 = stats[:, 4] / nk
-        a = np.maximum(stats[:, 0] / nk - m0 * m0, 0.0) + reg_covar
-        b = stats[:, 1] / nk - m0 * m1
-        c = np.maximum(stats[:, 2] / nk - m1 * m1, 0.0) + reg_covar
-        shrink = a * c - b * b < floor
-        if shrink.any():   # keep every matrix positive definite
-            b[shrink] = np.sign(b[shrink]) * np.sqrt(np.maximum(a[shrink] * c[shrink] - floor, 0.0))
     if not converged:
         warnings.warn(f"EM did not converge in max_iter={max_iter} iterations ({n_components} components, "
                       f"{n} samples): raise max_iter or tol", ConvergenceWarning, stacklevel=2)
-    means = np.column_stack([m0, m1])
-    covariances = np.empty((n_components, 2, 2))
-    covariances[:, 0, 0] = a
-    covariances[:, 0, 1] = covariances[:, 1, 0] = b
-    covariances[:, 1, 1] = c
     # report the float64 log-likelihood of the returned parameters
-    total = log_likelihood(X, w, means, covariances)
+    total = _kernels.log_likelihood(features[3], features[4], params)
+    w, means, covariances = params[0].copy(), params[1:3].T.copy(), _covariances(*params[3:])
     return GaussianMixture2D(w, means, covariances, total, n_iter, converged)
 
 
