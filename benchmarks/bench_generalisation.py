@@ -151,6 +151,9 @@ same, noise seed 1 (no choice used it)  -                      0.0609       26  
 0.973 against mp_mean1000 (met), 1 % noise 0.332 (met; 0.911 against mp_mean100, better on
 20/26), better than one-demo LWR on 26/26 at both levels; with noise seed 1: 0.308 (26/26),
 0.943 against mp_mean100 (17/26). Both defaults were chosen on noise seed 0 of this benchmark.
+Re-run after k-means and EM were compiled (2026-12-18, their rounding differs): 0.0556 (0.977,
+16/26) clean, 0.0593 (0.332, 26/26; 0.913 and 19/26 against mp_mean100) at 1 %, a median fit of
+0.72-0.85 s, 227 s for the whole run.
 
 The functions are importable (``run``, ``Candidate``) so that a scratch script can compare
 candidates that need code, e.g. another derivative estimator, by passing ``Candidate(prepare=...)``:
