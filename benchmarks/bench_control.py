@@ -5,11 +5,28 @@ Usage::
     python benchmarks/bench_control.py                 # full: 20 s circle, reference over all 20,000 steps
     python benchmarks/bench_control.py --quick         # smoke run: 3 s circle, no compile timing
     python benchmarks/bench_control.py --json out.json # also write every number
-    python benchmarks/bench_control.py --threads 0     # keep the inherited BLAS thread pools
+    python benchmarks/bench_control.py --threads 0     # keep the inherited BLAS thread pools in 1-4 as well
     python benchmarks/bench_control.py --no-compile    # skip the JIT compile timing
+    python benchmarks/bench_control.py --previous none # skip the previous implementation in 0
 
 What is measured, all in one run:
 
+0. **The README's loop** (README.md, "Trajectory tracking"): ``ctrl =
+   AdaptiveNeuralController.from_robot(<Baxter's RobotDescription>, dt=0.001)`` and, on
+   ``gym.make("BaxterTrack-v0")``, ``tau = ctrl.step(obs); obs, ... = env.step(tau)`` until the
+   episode ends (``--loop-duration`` s, seed 0; ``ctrl.reset()`` and ``env.reset`` untimed;
+   garbage collection on, as a user runs it). Each implementation runs in its own fresh
+   interpreter (:data:`LOOP_SCRIPT`) with the inherited environment: nothing sets a thread
+   variable or limits a thread pool. Rows: ours idle and with the other core busy (a ``while
+   True: pass`` process runs during the episode), and the same loop on the sources of
+   ``--previous`` (default: the last commit with the BLAS products; ``git archive`` into a
+   temporary directory with its own numba cache) idle, busy, and busy with
+   ``OPENBLAS_NUM_THREADS=1`` in that interpreter's environment (what the previous path
+   needed). After one warm-up episode per interpreter, ``--loop-repeats`` rounds each run one
+   episode of every row, so that a change of the machine's load hits every row alike; printed:
+   best (median) steps/s, against the target of 10,000 steps/s with the other core busy, ours
+   busy / each previous row, and a hash of each episode's torques (are idle and busy runs the
+   same to the bit?).
 1. **Closed loop.** ``BaxterTrack-v0`` (0.94 kg payload, seed 0) with
    ``baxter_controller()`` (float32 weights): wall time of
    ``controller.step + env.step`` per control step, as a multiple of real time, and the
@@ -19,12 +36,13 @@ What is measured, all in one run:
    sees the same inputs): ours (the compiled step of ``dmp_pipeline.control._kernels``) with
    float32 weights (the default) and float64 weights, the plain transcription below (the
    reference), ours without the NN (the control law alone) and the four weight-block
-   matrix-vector products alone (BLAS gemv called from numba on our storage: the
-   memory-bound floor of any implementation that reads every weight once per step). Ours:
-   best (and median) of ``--repeats`` passes over all steps (``reset()`` before each), with
-   the share of the weight flush (a gemm every ``flush_every`` steps) timed inside the best
-   pass; the reference: one pass over ``--reference-duration`` s. Garbage collection off
-   while timing. Ratios = reference time / our time per step (> 1: ours faster).
+   matrix-vector products alone (the kernel's compiled loops on our storage, and BLAS gemv
+   called from numba on the same arrays: the memory-bound floor of any implementation
+   that reads every weight once per step). Ours: best (and median) of ``--repeats`` passes
+   over all steps (``reset()`` before each), with the share of the weight flush (every
+   ``flush_every`` steps) timed inside the best pass; the reference: one pass over
+   ``--reference-duration`` s. Garbage collection off while timing. Ratios = reference
+   time / our time per step (> 1: ours faster).
 3. **Accuracy**: torques of ours against the float64 reference over the whole
    reference run, as ``max_t |tau - tau_ref| / max_t |tau_ref|`` per joint (the report gives the
    worst joint), and the same for the NN compensation torque alone (a stricter test: it
@@ -39,9 +57,10 @@ shared with the library but the constants: every activation by its distance to e
 centre (eq. 28), the paper's block matrices (``S_M v_d_dot = v_d_dot kron S``, eqs. 39-41),
 and the update law (48) applied to every weight each step, all in float64.
 
-BLAS thread pools are limited to one thread (``--threads 1``, threadpoolctl) so the numbers
-are one core's. The header prints versions, CPU count and the load average, which matters on
-a shared machine: other processes slow every row, not the ratios as much.
+In 1-4 the BLAS thread pools are limited to one thread (``--threads 1``, threadpoolctl) so
+that the numpy reference and the BLAS floor are one core's (ours calls no BLAS). The header
+prints versions, CPU count and the load average, which matters on a shared machine: other
+processes slow every row, not the ratios as much.
 """
 
 from __future__ import annotations
@@ -49,9 +68,14 @@ from __future__ import annotations
 import argparse
 import gc
 import hashlib
+import io
 import json
 import os
 import platform
+import subprocess
+import sys
+import tarfile
+import tempfile
 import time
 from pathlib import Path
 
@@ -66,10 +90,56 @@ from numba import njit  # noqa: E402
 
 import envs  # noqa: E402,F401  (registers the environments)
 from dmp_pipeline.control import AdaptiveNeuralController, NetworkConfig  # noqa: E402
+from dmp_pipeline.control import _kernels as kernels  # noqa: E402
 from envs.robot import (
     ARM_JOINTS,  # noqa: E402
     baxter_controller,  # noqa: E402
 )
+
+ROOT = Path(__file__).resolve().parents[1]
+#: The last commit whose controller multiplied by the weights with BLAS (gemv per step from
+#: numba, scipy's gemm per flush): the "previous path" of section 0.
+PREVIOUS = "1ce0614c324f76e2636ecb5ee8217a66da14fc29"
+#: Steps/s the README's loop must reach with the other core busy (issue 13, item 5).
+LOOP_TARGET = 10_000
+
+#: Section 0's worker, a fresh interpreter: builds the README's loop, runs one warm-up episode,
+#: prints "ready", then runs one timed episode per line "run" on stdin (prints its steps/s and a
+#: hash of its torques as JSON) until stdin closes.
+LOOP_SCRIPT = """
+import hashlib, json, os, sys, time
+os.environ.setdefault("MUJOCO_GL", "egl")
+import gymnasium as gym
+import numpy as np
+import envs  # registers the environments
+from dmp_pipeline.control import AdaptiveNeuralController
+from envs.robot import baxter_description
+
+env = gym.make("BaxterTrack-v0", duration=float(sys.argv[1]))
+ctrl = AdaptiveNeuralController.from_robot(baxter_description(), dt=0.001)
+assert env.unwrapped.control_dt == 0.001
+
+
+def episode():
+    obs, _ = env.reset(seed=0)
+    ctrl.reset()
+    torques = []
+    start = time.perf_counter()
+    while True:
+        tau = ctrl.step(obs)
+        obs, _, terminated, truncated, _ = env.step(tau)
+        torques.append(tau)
+        if terminated or truncated:
+            break
+    elapsed = time.perf_counter() - start
+    return {"rate": len(torques) / elapsed, "hash": hashlib.sha256(np.array(torques).tobytes()).hexdigest()[:12]}
+
+
+episode()                                                    # warm-up
+print("ready", flush=True)
+for line in sys.stdin:
+    print(json.dumps(episode()), flush=True)
+"""
 
 
 class PlainReference:
@@ -84,7 +154,7 @@ class PlainReference:
     def __init__(self, ctrl: AdaptiveNeuralController) -> None:
         n, nodes, width = ctrl.n, ctrl.network.nodes, ctrl.network.width
         self.n, self.dt = n, ctrl.dt
-        self.k1, self.k2, self.barrier = ctrl.k1.copy(), ctrl.k2.copy(), ctrl.gains.barrier
+        self.k1, self.k2, self.barrier = ctrl.k1.copy(), ctrl.k2.copy(), ctrl.barrier.copy()
         env = ctrl.envelope
         self.delta0, self.delta_inf, self.a, self.sigma = env.delta0, env.delta_inf, env.a, env.sigma
         self.margin = ctrl.clamp_margin
@@ -248,33 +318,42 @@ def time_reference(observations: list) -> tuple[float, np.ndarray, np.ndarray]:
 
 
 @njit(cache=True)
-def _four_products(V0, V1, V2, V3, P, y0, y1, y2, y3, transposed):
-    """The kernel's four BLAS mat-vec products (np.dot in numba), nothing else."""
+def _four_products_ours(V, P, ni, y):
+    """The kernel's four weight-block products (its compiled loops), nothing else."""
+    kernels._products(V, P, ni, 0, y)
+
+
+@njit(cache=True)
+def _four_products_blas(V0, V1, V2, V3, P, y0, y1, y2, y3):
+    """The same four products by BLAS gemv (np.dot in numba) on the same (w, N) arrays."""
     for b, (V, y) in enumerate(((V0, y0), (V1, y1), (V2, y2), (V3, y3))):
-        if transposed[b]:
-            np.dot(V, P[b], y)
-        else:
-            np.dot(P[b], V, y)
+        np.dot(V, P[b, 0], y)
 
 
-def time_gemv_floor(repeats: int, dtype: str) -> float:
+def time_gemv_floor(repeats: int, dtype: str) -> tuple[float, float]:
     """The four activation-times-weights products alone (every weight read once), s per step:
-    BLAS gemv called from numba on our storage (the 7-wide r blocks transposed)."""
+    (the kernel's loops, BLAS gemv), on random weights and activations in our storage."""
     ctrl = baxter_controller(dt=0.001, network=NetworkConfig(weight_dtype=dtype))
     nets = ctrl.networks
+    V, P, _, ni, _ = nets.kernel_arrays
     rng = np.random.default_rng(0)
-    V = [rng.standard_normal(v.shape).astype(v.dtype) for v in nets._Vstore]      # C-ordered, as stored
-    P = rng.random((4, nets.bases["G"].n_nodes)).astype(V[0].dtype)
-    transposed = np.array(nets._transposed)
-    y = [np.zeros(v.shape[0] if t else v.shape[1], dtype=v.dtype) for v, t in zip(V, transposed, strict=True)]
-    _four_products(*V, P, *y, transposed)
-    best = np.inf
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for _ in range(2000):
-            _four_products(*V, P, *y, transposed)
-        best = min(best, (time.perf_counter() - start) / 2000)
-    return best
+    V[...] = rng.standard_normal(V.shape)
+    P[...] = rng.random(P.shape)
+    y = np.zeros(int(ni[kernels.NI_YSIZE]), dtype=V.dtype)
+    ys = [np.zeros(v.shape[0], dtype=V.dtype) for v in nets._Vstore]
+    runs = {"ours": lambda: _four_products_ours(V, P, ni, y),
+            "blas": lambda: _four_products_blas(*nets._Vstore, P, *ys)}
+    best = {}
+    for name, run in runs.items():
+        run()
+        best[name] = np.inf
+        for _ in range(repeats):
+            start = time.perf_counter()
+            for _ in range(2000):
+                run()
+            best[name] = min(best[name], (time.perf_counter() - start) / 2000)
+    np.testing.assert_allclose(y, np.concatenate(ys), rtol=1e-4 if dtype == "float32" else 1e-12)
+    return best["ours"], best["blas"]
 
 
 COMPILE_SCRIPT = """
@@ -298,20 +377,115 @@ def time_compile() -> dict[str, float]:
     """Cold (empty numba cache) and warm (cached) start of a fresh interpreter, s: import of
     dmp_pipeline.control, construction of the Baxter controller (compiles or loads the float32
     kernel) and its first 40 steps."""
-    import subprocess
-    import sys
-    import tempfile
-
-    root = Path(__file__).resolve().parents[1]
     result = {}
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(root))
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(ROOT))
         for label in ("cold", "warm"):
-            out = subprocess.run([sys.executable, "-c", COMPILE_SCRIPT], env=env, cwd=root, check=True,
+            out = subprocess.run([sys.executable, "-c", COMPILE_SCRIPT], env=env, cwd=ROOT, check=True,
                                  capture_output=True, text=True).stdout.split()
             imported, built, steps = (float(v) for v in out[-3:])
             result.update({f"{label}_import_s": imported, f"{label}_construct_s": built,
                            f"{label}_steps_s": steps})
+    return result
+
+
+class _LoopWorker:
+    """A :data:`LOOP_SCRIPT` process on the sources in ``source`` (inherited environment plus
+    ``extra_env``), ready to run episodes."""
+
+    def __init__(self, source: Path, duration: float, extra_env: dict | None = None,
+                 cache: str | None = None) -> None:
+        env = dict(os.environ, PYTHONPATH=str(source), **(extra_env or {}))
+        if cache is not None:
+            env["NUMBA_CACHE_DIR"] = cache
+        self.process = subprocess.Popen([sys.executable, "-c", LOOP_SCRIPT, str(duration)], env=env, cwd=source,
+                                        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        if self.process.stdout.readline().strip() != "ready":
+            raise RuntimeError(f"the README loop on {source} did not start (exit code {self.process.wait()})")
+
+    def episode(self) -> dict:
+        self.process.stdin.write("run\n")
+        self.process.stdin.flush()
+        return json.loads(self.process.stdout.readline())
+
+    def close(self) -> None:
+        self.process.stdin.close()
+        self.process.wait()
+
+
+def _previous_sources(rev: str, into: Path) -> Path | None:
+    """``dmp_pipeline`` and ``envs`` of commit ``rev`` (git archive) in ``into``, or None."""
+    try:
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "dmp_pipeline", "envs"], check=True,
+                                 capture_output=True).stdout
+    except (OSError, subprocess.CalledProcessError) as error:
+        print(f"previous path: git archive {rev} failed ({error}); skipped")
+        return None
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(into, filter="data")
+    return into
+
+
+def readme_loop(duration: float, repeats: int, previous: str | None) -> dict:
+    """Section 0 for ours and (unless ``previous`` is None) the previous path: steps/s per row.
+
+    One worker process per implementation (started before any timing); the rows' episodes are
+    interleaved (``repeats`` rounds, each running every row once), so that a change of the
+    machine's load affects every row alike. A busy row runs a ``while True: pass`` process
+    during its episode (started 0.2 s before it).
+    """
+    workers: dict[str, _LoopWorker] = {}
+    rows: dict[str, tuple[str, bool]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            workers["ours"] = _LoopWorker(ROOT, duration)
+            rows.update({"ours, idle": ("ours", False), "ours, busy": ("ours", True)})
+            source = _previous_sources(previous, Path(tmp) / "src") if previous is not None else None
+            if source is not None:
+                cache = str(Path(tmp) / "numba")                        # its own kernel, compiled here
+                label = f"previous ({previous[:7]})"
+                workers[label] = _LoopWorker(source, duration, cache=cache)
+                workers["1 thread"] = _LoopWorker(source, duration, {"OPENBLAS_NUM_THREADS": "1"}, cache)
+                rows.update({f"{label}, idle": (label, False), f"{label}, busy": (label, True),
+                             f"{label}, busy, OPENBLAS_NUM_THREADS=1": ("1 thread", True)})
+            episodes: dict[str, list[dict]] = {name: [] for name in rows}
+            loads = []
+            for _ in range(repeats):
+                for name, (worker, busy) in rows.items():
+                    spinner = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if busy else None
+                    try:
+                        if busy:
+                            time.sleep(0.2)
+                        episodes[name].append(workers[worker].episode())
+                    finally:
+                        if spinner is not None:
+                            spinner.kill()
+                            spinner.wait()
+                loads.append(os.getloadavg()[0])
+        finally:
+            for worker in workers.values():
+                worker.close()
+    result = {}
+    for name, runs in episodes.items():
+        rates = [run["rate"] for run in runs]
+        result[name] = {"rates": rates, "best": max(rates), "median": float(np.median(rates)),
+                        "hashes": sorted({run["hash"] for run in runs})}
+    print(f"\nREADME loop (ctrl.step + env.step on BaxterTrack-v0, {duration:g} s episodes, best (median) of "
+          f"{repeats} interleaved rounds; fresh interpreters, inherited thread setup unless noted; load average "
+          f"{min(loads):.2f}-{max(loads):.2f}):")
+    ours_busy = result["ours, busy"]
+    for name, row in result.items():
+        versus = (f"{ours_busy['best'] / row['best']:5.2f}x ({ours_busy['median'] / row['median']:5.2f}x)"
+                  if name.startswith("previous") else "")
+        print(f"  {name:<48} {row['best']:8,.0f} ({row['median']:7,.0f}) steps/s  "
+              f"{row['best'] / LOOP_TARGET:5.2f}x target  {versus:>16}  torques {','.join(row['hashes'])}")
+    same = len(result["ours, idle"]["hashes"] + result["ours, busy"]["hashes"]) == 2 and \
+        result["ours, idle"]["hashes"] == result["ours, busy"]["hashes"]
+    status = "met" if ours_busy["best"] >= LOOP_TARGET else "NOT met"
+    print(f"  target >= {LOOP_TARGET:,} steps/s with the other core busy: {status} (the ratio column: ours busy / "
+          f"that row, best (median)); ours' torques the same to the bit in every episode, idle and busy: "
+          f"{'yes' if same else 'NO'}")
+    result["load_average"] = [min(loads), max(loads)]
     return result
 
 
@@ -337,22 +511,31 @@ def main() -> None:
                         help="steps of the plain reference, s (default: the whole run)")
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--threads", type=int, default=1, help="BLAS threads (0: leave the pools alone)")
-    parser.add_argument("--quick", action="store_true", help="3 s run, 2 repeats, no compile timing (smoke test)")
+    parser.add_argument("--threads", type=int, default=1,
+                        help="BLAS threads in sections 1-4 (0: leave the pools alone; section 0 always does)")
+    parser.add_argument("--loop-duration", type=float, default=5.0, help="episode length of section 0, s")
+    parser.add_argument("--loop-repeats", type=int, default=5, help="timed episodes per row of section 0")
+    parser.add_argument("--previous", type=str, default=PREVIOUS,
+                        help="commit of the previous implementation for section 0 ('none': skip)")
+    parser.add_argument("--quick", action="store_true",
+                        help="3 s run, 2 repeats, no compile timing, no previous path (smoke test)")
     parser.add_argument("--no-compile", action="store_true", help="skip the JIT compile timing (~20 s)")
     parser.add_argument("--json", type=str, default=None)
     args = parser.parse_args()
     if args.quick:
-        args.duration, args.repeats = 3.0, 2
+        args.duration, args.repeats, args.loop_duration, args.loop_repeats, args.previous = 3.0, 2, 2.0, 3, "none"
+    load_start = os.getloadavg()
+    threads = {"OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"}
+    print(f"bench_control: python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
+          f"mujoco {mujoco.__version__}; {os.cpu_count()} CPUs; thread variables "
+          f"{ {k: v for k, v in os.environ.items() if k in threads} or 'unset'}; BLAS threads in 1-4 "
+          f"{args.threads if args.threads > 0 else 'inherited'}; load average {load_start[0]:.2f}; "
+          f"sources {source_hash()}")
+    loop = readme_loop(args.loop_duration, args.loop_repeats, None if args.previous == "none" else args.previous)
     limiter = None
     if args.threads > 0:
         from threadpoolctl import threadpool_limits
         limiter = threadpool_limits(args.threads)
-    load_start = os.getloadavg()
-    print(f"bench_control: python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
-          f"mujoco {mujoco.__version__}; {os.cpu_count()} CPUs; BLAS threads "
-          f"{args.threads if args.threads > 0 else 'inherited'}; load average {load_start[0]:.2f}; "
-          f"sources {source_hash()}")
 
     rec = record(args.duration, args.seed)
     observations = rec["observations"]
@@ -365,7 +548,7 @@ def main() -> None:
     float64 = NetworkConfig(weight_dtype="float64")
     t64, t64_med, flush64, tau64, comp64 = time_ours(observations, args.repeats, network=float64)
     t_law, t_law_med, _, _, _ = time_ours(observations, args.repeats, learning=False)
-    floor32, floor64 = time_gemv_floor(args.repeats, "float32"), time_gemv_floor(args.repeats, "float64")
+    (floor32, blas32), (floor64, blas64) = (time_gemv_floor(args.repeats, d) for d in ("float32", "float64"))
     t_ref, tau_ref, comp_ref = time_reference(observations[:ref_steps])
 
     rows = [
@@ -374,7 +557,9 @@ def main() -> None:
         ("plain numpy transcription (float64, reference)", t_ref, t_ref),
         ("ours without NN (control law only)", t_law, t_law_med),
         ("floor: 4 weight-block mat-vec products, float32", floor32, floor32),
+        ("  the same by BLAS gemv (--threads), float32", blas32, blas32),
         ("floor: 4 weight-block mat-vec products, float64", floor64, floor64),
+        ("  the same by BLAS gemv (--threads), float64", blas64, blas64),
     ]
     print(f"\n{'step (torque + weight update, 398,034 weights)':<50} {'us/step':>16} {'steps/s':>9} {'vs ref':>8}")
     for name, best, median in rows:
@@ -408,7 +593,8 @@ def main() -> None:
     load_end = os.getloadavg()
     print(f"load average at start {load_start[0]:.2f}, at end {load_end[0]:.2f} ({os.cpu_count()} CPUs)")
     if args.json:
-        result = {"rows": {name: {"best_s": best, "median_s": median} for name, best, median in rows},
+        result = {"readme_loop": loop,
+                  "rows": {name: {"best_s": best, "median_s": median} for name, best, median in rows},
                   "flush_s_per_step": {"float32": flush32, "float64": flush64},
                   "accuracy": accuracy, "n_steps": n_steps, "reference_steps": ref_steps,
                   "closed_loop_s_per_step": per_step_loop, "env_s_per_step": per_step_env,

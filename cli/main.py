@@ -617,14 +617,21 @@ def retarget(model_path: Path, output: Path, start: str | None, goal: str | None
               help="Episode length (s, 0.1 to 3600); default and at most: until the environment ends the "
                    "episode (TRAJ plus the task's settle time; 20 s without TRAJ).")
 @click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Environment reset seed.")
+@click.option("--actuation", default="ideal", show_default=True, type=click.Choice(["ideal", "baxter"]),
+              help="How commands reach the joints and the state comes back: ideal (exact, same step) or "
+                   "baxter (command rate, delays, torque lag, friction, sensor noise; README 'Actuation').")
+@click.option("--gains", default="auto", show_default=True, type=click.Choice(["auto", "paper", "designed"]),
+              help="Controller gains: paper (our reading of the paper), designed (for the actuation's delay "
+                   "and lag), auto (paper under ideal actuation, designed otherwise).")
 @click.option("-o", "--output", default="metrics.json", show_default=True,
               type=click.Path(dir_okay=False, path_type=Path), help="Metrics file to write (JSON).")
 @click.option("--series", type=click.Path(dir_okay=False, path_type=Path),
               help="Also write the time series (.npz; read them with cli.artifacts.load_tracking).")
 @common_options
 def track(traj_path: Path | None, env_id: str, controller: str, payload: float | None,
-          env_options: tuple[str, ...], duration: float | None, seed: int, output: Path, series: Path | None,
-          quiet: bool, as_json: bool, rerun_path: Path | None, spawn: bool) -> None:
+          env_options: tuple[str, ...], duration: float | None, seed: int, actuation: str, gains: str,
+          output: Path, series: Path | None, quiet: bool, as_json: bool, rerun_path: Path | None,
+          spawn: bool) -> None:
     """Execute the joint reference TRAJ with a controller in an environment and measure it.
 
     Without TRAJ the environment's own reference is tracked (BaxterTrack-v0: the circle).
@@ -637,6 +644,7 @@ def track(traj_path: Path | None, env_id: str, controller: str, payload: float |
     Examples:
         baxter-lfd track traj.npz --env BaxterPour-v0 -o metrics.json
         baxter-lfd track --env BaxterTrack-v0 --payload 0.94 --controller no-nn -o circle.json
+        baxter-lfd track --env BaxterTrack-v0 --payload 0.94 --actuation baxter -o circle-baxter.json
     """
     from . import artifacts, stages
 
@@ -661,7 +669,8 @@ def track(traj_path: Path | None, env_id: str, controller: str, payload: float |
     with _recording(rerun_path, spawn, f"track-{env_id}", quiet) as recording:
         with reporter.progress("  tracking") as update:
             result = stages.track(trajectory, env_id, controller=controller, payload=payload, env_options=options,
-                                  duration=duration, seed=seed, progress=update)
+                                  duration=duration, seed=seed, progress=update,
+                                  actuation=None if actuation == "ideal" else actuation, gains=gains)
         recording.log_tracking(controller, result.to_dict())
         recording.log_scene(controller, stages.robot_model(env_id), result.to_dict())
     summary = {**artifacts.tracking_summary(result), "task_summary": result.task_summary}
@@ -691,7 +700,7 @@ def run(scenario: str | None, runs_dir: Path, overrides: tuple[str, ...], quiet:
         rerun_path: Path | None, spawn: bool) -> None:
     """Run a scenario end to end: capture -> fit -> retarget -> track, and check the results.
 
-    SCENARIO is a .toml file or the name of a bundled one (pour, pour_other_cup, pour_noisy,
+    SCENARIO is a .toml file or the name of a bundled one (pour, pour_other_cup, pour_noisy, pour_baxter,
     pour_table_map, draw_sine, draw_noisy, draw_moved, circle_payload); default: pour. Every run
     gets its own directory RUNS_DIR/<name>-<time>/ with the demonstrations, the model, the
     trajectories, the tracking series, metrics.json, run.rrd and manifest.json (versions, seeds,

@@ -114,7 +114,10 @@ def preflight(scenario: Mapping[str, Any], source: str) -> None:
     made: dict[str, Any] = {}
     try:
         for index, case in enumerate(scenario["cases"]):
-            env = made.get(case["env"]) or made.setdefault(case["env"], gym.make(case["env"]))
+            actuation = case.get("actuation")
+            made_key = (case["env"], repr(actuation))
+            env = made.get(made_key) or made.setdefault(
+                made_key, gym.make(case["env"], **({"actuation": actuation} if actuation else {})))
             options = dict(case["env_options"])
             if "payload" in case:
                 options["payload_mass"] = case["payload"]
@@ -275,6 +278,7 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
             result = _in_stage(f"{where}cases[{index}]", stages.track, reference.joint if reference else None,
                                case["env"], controller=case["controller"], payload=case.get("payload"),
                                env_options=case["env_options"], duration=case.get("duration"),
+                               actuation=case.get("actuation"), gains=case.get("gains", "auto"),
                                seed=seed, scene_every=SCENE_EVERY, progress=update)
         relpath = f"{artifacts.TRACKING}/{case['name']}.npz"
         artifacts.save_tracking(directory / relpath, result)

@@ -130,7 +130,8 @@ _CAPTURE = ("source", "n_demos", "files", "arm", "shape", "sensor_noise")
 _FIT = ("method", "max_components", "bic_patience", "n_components", "n_init", "n_basis", "smoothing")
 _RETARGET = ("name", "goal", "goal_xyz", "goal_cup", "goal_cup_method", "move_to", "heading_deg", "start",
              "duration")
-_CASE = ("name", "trajectory", "env", "controller", "payload", "duration", "env_options", "expect")
+_CASE = ("name", "trajectory", "env", "controller", "payload", "duration", "actuation", "gains", "env_options",
+         "expect")
 _EXPECT = ("poured_min", "within_band", "ink_error_below_demos", "smoother_than_demos")
 
 
@@ -367,6 +368,12 @@ def _case(check: _Checker, index: int, raw: object, task: str, trajectories: Seq
         out["payload"] = check.number(f"{key}.payload", table["payload"], 0.0, env_base.MAX_PAYLOAD_MASS)
     if "duration" in table:
         out["duration"] = check.number(f"{key}.duration", table["duration"], MIN_DURATION, MAX_DURATION)
+    if "actuation" in table:
+        out["actuation"] = _actuation(check, f"{key}.actuation", table["actuation"])
+    if "gains" in table:
+        from envs.robot.controllers import GAIN_CHOICES
+
+        out["gains"] = check.string(f"{key}.gains", table["gains"], GAIN_CHOICES)
     options = check.table(f"{key}.env_options", table.get("env_options", {}), _any_keys(table.get("env_options")))
     for name in ("reference", "payload_mass"):
         if name in options:
@@ -395,6 +402,20 @@ def _case(check: _Checker, index: int, raw: object, task: str, trajectories: Seq
                                                 f"duration is {out['duration']:g} s")
     out["expect"] = checks
     return out
+
+
+def _actuation(check: _Checker, key: str, value: object) -> str | dict[str, Any]:
+    """A case's ``actuation``: a preset name, or a table of parameters (``preset`` plus overrides)."""
+    from envs.robot.actuation import PRESETS, ActuationError, resolve_actuation
+
+    if isinstance(value, str):
+        return check.string(key, value, tuple(PRESETS))
+    table = check.table(key, value, _any_keys(value))
+    try:
+        resolve_actuation(table)
+    except ActuationError as exc:
+        check.fail(key, str(exc).removeprefix("actuation "))
+    return dict(table)
 
 
 def _any_keys(value: object) -> tuple[str, ...]:

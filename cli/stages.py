@@ -540,9 +540,14 @@ def check_env_id(env_id: object) -> str:
 
 def track(trajectory: Trajectory | None, env_id: str, *, controller: str = "rbfnn", payload: float | None = None,
           env_options: Mapping[str, Any] | None = None, duration: float | None = None, seed: int = 0,
-          scene_every: float | None = 0.05,
-          progress: Callable[[int, int], None] | None = None) -> TrackingResult:
+          scene_every: float | None = 0.05, actuation: str | Mapping[str, Any] | None = None,
+          gains: str = "auto", progress: Callable[[int, int], None] | None = None) -> TrackingResult:
     """Execute a joint reference with a controller in an environment and measure it.
+
+    ``actuation`` (a preset name such as ``"baxter"`` or a dict of
+    :class:`envs.robot.actuation.Actuation` parameters; None: the environment's ideal default)
+    and ``gains`` (:data:`envs.robot.controllers.GAIN_CHOICES`) go to
+    :func:`envs.evaluate.evaluate_tracking`.
 
     ``trajectory`` None tracks the environment's own reference (e.g. the circle) for
     ``duration`` s (default 20). Otherwise the episode runs until the environment ends it
@@ -569,7 +574,8 @@ def track(trajectory: Trajectory | None, env_id: str, *, controller: str = "rbfn
     elif duration is None:
         duration = OWN_REFERENCE_DURATION
     return evaluate_tracking(env_id, "rbfnn" if controller is None else controller, duration=duration,
-                             seed=seed, env_options=options, scene_every=scene_every, progress=progress)
+                             seed=seed, env_options=options, scene_every=scene_every, progress=progress,
+                             env_kwargs={"actuation": actuation} if actuation is not None else None, gains=gains)
 
 
 def demo_draw_statistics(demos: DemoSet) -> dict[str, float]:

@@ -47,6 +47,8 @@ environment steps; MuJoCo's other warnings go to stderr as one line ``MuJoCo war
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 import os
 import re
@@ -66,12 +68,19 @@ from dmp_pipeline.validation import check_number, check_vector
 
 from .reference import JointReference, ReferenceInputError
 from .robot import BaxterConfig, BaxterPhysics, build_spec, compile_model
+from .robot.actuation import Actuation, ActuationModel, resolve_actuation
 from .tasks.base import Task
 
 COMMON_OPTIONS = ("reference", "payload_mass", "initial_qpos")
 #: Commands beyond this (N·m) are clipped before MuJoCo sees them: it zeroes a control above its
 #: mjMAXVAL (1e10) instead of clamping it to the actuator's range.
 _HUGE_TORQUE = 1e9
+#: An action whose 2-norm (N·m) is below this has every value finite and within +-_HUGE_TORQUE.
+_USUAL_NORM = _HUGE_TORQUE / 2
+_NDARRAY, _FLOAT64, _ACTION_SHAPE = np.ndarray, np.dtype(np.float64), (7,)
+_hypot = math.hypot
+#: Columns of BaxterEnv._reference_rows: q_ref, qd_ref, qdd_ref, time.
+_Q_REF, _QD_REF, _QDD_REF, _TIME = slice(0, 7), slice(7, 14), slice(14, 21), slice(21, 22)
 #: MuJoCo's warnings of a blown-up simulation (it then resets the state by itself).
 _INSTABILITY = tuple(int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                                       mujoco.mjtWarning.mjWARN_BADQACC))
@@ -102,15 +111,28 @@ def check_payload_mass(value: object, name: str = "option 'payload_mass'", error
 
 # ----------------------------------------------------------------------------- MuJoCo's warnings
 class _WarningState(threading.local):
-    """Per thread: whether a :class:`BaxterEnv` is stepping, and MuJoCo's messages meanwhile."""
+    """Per thread: MuJoCo's instability messages while a :class:`BaxterEnv` stepped."""
 
     def __init__(self) -> None:
-        self.stepping = False
         self.messages: list[str] = []
 
 
 _MUJOCO_WARNINGS = _WarningState()
 _INSTABILITY_TEXT = "Nan, Inf or huge value"
+
+
+def _called_from_env_step() -> bool:
+    """Whether the Python code that called MuJoCo (whose warning is being handled) is
+    :meth:`BaxterEnv.step`'s own ``mj_step`` call.
+
+    Frame 0 is this function, 1 the warning handler, 2 the caller of ``mujoco.mj_step``: MuJoCo
+    calls the handler on the stepping thread, below that thread's Python frames. Looking at
+    the frames only when MuJoCo warns (rarely) replaces a per-thread "stepping" flag that every
+    step set and cleared (~0.2 us of a ~7 us step)."""
+    try:
+        return sys._getframe(2).f_code is _ENV_STEP_CODE
+    except ValueError:                                      # called with no Python caller
+        return False
 
 
 def _on_mujoco_warning(message: str) -> None:
@@ -119,10 +141,10 @@ def _on_mujoco_warning(message: str) -> None:
     other warning is one line on stderr. Never raises (it is called from inside MuJoCo)."""
     try:
         text = " ".join(str(message).split())
-        state = _MUJOCO_WARNINGS
-        if state.stepping and _INSTABILITY_TEXT in text:
-            if len(state.messages) < 16:
-                state.messages.append(text)
+        if _INSTABILITY_TEXT in text and _called_from_env_step():
+            messages = _MUJOCO_WARNINGS.messages
+            if len(messages) < 16:
+                messages.append(text)
             return
         sys.stderr.write(f"MuJoCo warning: {text}\n")
     except BaseException:                                   # noqa: BLE001 - nothing may escape into C
@@ -150,9 +172,16 @@ class BaxterEnv(gym.Env):
     s1_effort_limit : float
         Effort limit of s1 in N·m (50 in baxter_common v1.2.0; older URDFs say 100).
     damping, armature, frictionloss : float
-        Joint parameters (see :class:`envs.robot.BaxterConfig` for the defaults' reasons).
+        Joint parameters (see :class:`envs.robot.BaxterConfig` for the defaults' reasons); given
+        here, they win over the actuation's friction.
     render_size : (int, int)
         Height and width of rendered frames in pixels.
+    actuation : "ideal", "baxter", Actuation or dict, default "ideal"
+        How commands reach the joints and the state comes back (:mod:`envs.robot.actuation`):
+        ``"ideal"`` applies the action in the same step and observes the exact state (the
+        environments' behaviour before issue 13, bit for bit); ``"baxter"`` adds the command
+        rate, delays, torque lag, friction, the gravity-compensation error and sensor
+        quantisation and noise; a dict starts from a ``preset`` and overrides parameters.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
@@ -163,16 +192,24 @@ class BaxterEnv(gym.Env):
     def __init__(self, task: Task, *, render_mode: str | None = None,
                  gravity_compensation: bool = True, s1_effort_limit: float = 50.0,
                  damping: float | None = None, armature: float | None = None,
-                 frictionloss: float | None = None, render_size: tuple[int, int] = (480, 640)) -> None:
+                 frictionloss: float | None = None, render_size: tuple[int, int] = (480, 640),
+                 actuation: str | Actuation | Mapping[str, Any] | None = "ideal") -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.task = task
         self.render_mode = render_mode
         self.render_size = render_size
+        #: The actuation model's parameters (:class:`envs.robot.actuation.Actuation`).
+        self.actuation = resolve_actuation(actuation)
+        if damping is None:
+            damping = self.actuation.viscous_friction
+        if frictionloss is None:
+            frictionloss = self.actuation.coulomb_friction
         joint_kwargs = {k: v for k, v in (("damping", damping), ("armature", armature),
                                           ("frictionloss", frictionloss)) if v is not None}
         self.config = BaxterConfig(payload_mass=task.default_payload_mass,
                                    gravity_compensation=gravity_compensation,
+                                   gravity_compensation_scale=1.0 - self.actuation.gravity_compensation_error,
                                    s1_effort_limit=s1_effort_limit, **joint_kwargs)
         spec = build_spec(self.config)
         task.build(spec)
@@ -180,6 +217,9 @@ class BaxterEnv(gym.Env):
         self.model, self.data = self.physics.model, self.physics.data
         self.handles = self.physics.handles
         self.control_dt = float(self.model.opt.timestep)
+        # the per-step command and state paths; None (nothing to do) for every ideal part
+        self._actuator = (ActuationModel(self.actuation, self.control_dt)
+                          if self.actuation.steps_differ_from_ideal() else None)
         task.bind(self.physics)
         effort = self.handles.effort_limits.astype(float)
         self.action_space = spaces.Box(-effort, effort, dtype=np.float64)
@@ -197,18 +237,53 @@ class BaxterEnv(gym.Env):
         self._qpos_adr = _as_slice(self.handles.qpos_adr)
         self._dof_adr = _as_slice(self.handles.dof_adr)
         self._act_ids = _as_slice(self.handles.actuator_ids)
-        self._ctrl_view = self.data.ctrl[self._act_ids] if isinstance(self._act_ids, slice) else None
+        self._bind_views()
+        self._reference_rows = np.zeros((0, 22))          # see _pack_reference
+        self._rows_reference: JointReference | None = None
         self._low, self._high = -effort, effort
         self._default_reference = task.default_reference(self.physics)
         self.reference: JointReference | None = None
         self._step = 0
         self._n_steps = 0
         self._renderer: mujoco.Renderer | None = None
-        self._warnings = [self.data.warning[index] for index in _INSTABILITY]
         self._unstable_count = 0
+        self._counts_at_reset = self._counts.tobytes()
         #: Why this episode's simulation became unstable (None while it is sound).
         self.unstable_: str | None = None
         _install_warning_handler()
+
+    def _bind_views(self) -> None:
+        """Views into ``self.data`` that ``step`` reads and writes (valid while that MjData lives;
+        made again for a deep copy), then the task's hooks (:meth:`_bind_task_hooks`)."""
+        data = self.data
+        # the motors' commands (7,) N·m: a memoryview (copying a float64 (7,) action into it is
+        # ~0.1 us cheaper than a NumPy assignment), None for non-adjacent actuators
+        self._ctrl_buffer = memoryview(data.ctrl[self._act_ids]) if isinstance(self._act_ids, slice) else None
+        # the arm's joint angles (7,) rad and velocities (7,) rad/s, None if not adjacent
+        adjacent = isinstance(self._qpos_adr, slice) and isinstance(self._dof_adr, slice)
+        self._qpos_view = data.qpos[self._qpos_adr] if adjacent else None
+        self._qvel_view = data.qvel[self._dof_adr] if adjacent else None
+        self._tool_view = data.site_xpos[self.handles.tool_site_id]        # (3,) m, the base Task's
+        # MuJoCo's instability counters, data.warning[i].number: Python objects (0.3 us to read
+        # all three) and a live int32 view of them (one NumPy call to compare with those at
+        # reset); the view covers all of MuJoCo's counters should the three ever not be adjacent
+        self._warnings = [data.warning[index] for index in _INSTABILITY]
+        numbers = data.warning.number
+        adjacent_counts = _as_slice(np.array(_INSTABILITY))
+        self._counts = numbers[adjacent_counts] if isinstance(adjacent_counts, slice) else numbers
+        self._bind_task_hooks()
+
+    def __deepcopy__(self, memo: dict) -> BaxterEnv:
+        """A deep copy whose views (:meth:`_bind_views`) are into its own copy of the data."""
+        copied = type(self).__new__(type(self))
+        memo[id(self)] = copied
+        views = ("_ctrl_buffer", "_qpos_view", "_qvel_view", "_tool_view", "_warnings", "_counts",
+                 "_task_observation")
+        for name, value in self.__dict__.items():
+            if name not in views:
+                setattr(copied, name, copy.deepcopy(value, memo))
+        copied._bind_views()
+        return copied
 
     # ------------------------------------------------------------------ episode
     def reset(self, *, seed: int | None = None,
@@ -267,7 +342,7 @@ class BaxterEnv(gym.Env):
         mujoco.mj_resetData(self.model, self.data)
         _MUJOCO_WARNINGS.messages.clear()
         self.physics.set_payload_mass(checked["payload_mass"])
-        self.reference = checked["reference"]
+        self.reference = self._pack_reference(checked["reference"])
         if "initial_qpos" in checked:
             qpos = checked["initial_qpos"]
         else:
@@ -280,16 +355,96 @@ class BaxterEnv(gym.Env):
         self.task.initialize_episode(self.physics, self.np_random,
                                      {k: checked[k] for k in self.task.option_keys if k in checked})
         mujoco.mj_forward(self.model, self.data)
+        if self._actuator is not None:
+            # the sensors' noise has its own stream, spawned from the episode's seed sequence (the
+            # environment's own stream is not drawn from, so the task's randomisation does not
+            # depend on the actuation)
+            self._actuator.reset(self.data.qpos[self._qpos_adr], self.data.qvel[self._dof_adr],
+                                 np.random.default_rng(self.np_random.bit_generator.seed_seq.spawn(1)[0]))
         self._step = 0
         self._unstable_count = self._instability_count()
         self.unstable_ = None
+        self._counts_at_reset = self._counts.tobytes()
+        self._bind_task_hooks()
         return self._observation(), self.task.info(self.physics)
 
+    def _bind_task_hooks(self) -> None:
+        """Which of the task's per-step hooks ``step`` must call: those the task overrides (on
+        its class or the instance); the base :class:`Task`'s do nothing, and its observation
+        (the tool point) is read from a view of ``data.site_xpos``. Run at construction and at
+        every reset."""
+        task = self.task
+
+        def overridden(name: str) -> bool:
+            return getattr(type(task), name) is not getattr(Task, name) or name in getattr(task, "__dict__", {})
+
+        self._task_after_step = overridden("after_step")
+        self._plain_task = not (self._task_after_step or overridden("reward") or overridden("terminated"))
+        #: the ``task`` observation entry: a copy of the tool point, or the task's own
+        self._task_observation = (functools.partial(task.observation, self.physics) if overridden("observation")
+                                  else self._tool_view.copy)
+
     def step(self, action: np.ndarray) -> tuple[dict, float, bool, bool, dict]:
+        """Apply ``action`` (7,) joint torques in N·m for one physics step (``control_dt`` s).
+
+        Returns Gymnasium's ``(observation, reward, terminated, truncated, info)``. Raises
+        :class:`ActionError` for another shape than (7,), NaN or inf, or anything that is not
+        numbers; clips finite values beyond ±1e9 N·m to the effort limits (see the module
+        docstring). The same actions from the same reset give the same trajectory, bit for bit.
+
+        Speed: BaxterTrack-v0's step costs ~1.65 bare ``mj_step`` of its model (~12 us against
+        ~7 us, ``benchmarks/bench_envs.py``), most of the rest being the observation's seven new
+        arrays (~0.25 us each after a step); each NumPy call here costs ~0.2-0.4 us.
+        """
         if self.reference is None:
             raise RuntimeError("call reset() before step()")
-        torque = action if type(action) is np.ndarray and action.dtype == np.float64 else _as_action(action)
-        if torque.shape != (7,):
+        torque = action if type(action) is _NDARRAY and action.dtype is _FLOAT64 else _as_action(action)
+        # the usual action in two C calls: 7 numbers (a list of 7 floats: another shape gives
+        # another length, nested lists or a float, on which hypot raises TypeError) whose 2-norm
+        # is below _HUGE_TORQUE / 2, so every value is finite and within +-_HUGE_TORQUE (NaN
+        # fails the comparison, inf gives an inf norm); any other action takes the checks one
+        # by one (_unusual_action), which refuse it or clip it
+        values = torque.tolist()
+        try:
+            usual = _hypot(*values) < _USUAL_NORM and len(values) == 7
+        except TypeError:
+            usual = False
+        if not usual:
+            torque = self._unusual_action(torque)
+        # ---- the motor command: ``torque`` (7,) N·m reaches data.ctrl here, and only here ----
+        if self._actuator is not None:
+            torque = self._actuator.command(torque)       # command rate, delay, torque lag
+        ctrl = self._ctrl_buffer
+        if ctrl is not None:
+            ctrl[:] = torque
+        else:
+            self.data.ctrl[self._act_ids] = torque
+        mujoco.mj_step(self.model, self.data)    # the only mj_step of a step (see _called_from_env_step)
+        step = self._step = self._step + 1
+        if self._plain_task:
+            # the base Task's hooks do nothing (reward 0 without terms, never terminated)
+            reward, info, terminated = 0.0, {}, False
+        else:
+            task, physics = self.task, self.physics
+            if self._task_after_step:
+                task.after_step(physics, step * self.control_dt)
+            reward, info = task.reward(physics)
+            terminated = task.terminated(physics)
+        # MuJoCo found NaN, inf or huge positions, velocities or accelerations (and reset the
+        # state by itself) if its instability counters differ from those at reset
+        if self._counts.tobytes() != self._counts_at_reset and self._instability_count() != self._unstable_count:
+            terminated = True
+            info = {**info, "unstable": self._note_instability()}
+        truncated = step >= self._n_steps
+        if truncated or terminated:
+            info = {**info, **self.task.info(self.physics)}
+        return self._observation(), reward, terminated, truncated, info
+
+    def _unusual_action(self, torque: np.ndarray) -> np.ndarray:
+        """``torque`` (float64 array) checked one rule at a time: :class:`ActionError` for another
+        shape than (7,), then for NaN or inf; clipped to the effort limits (N·m) if a value is
+        beyond ±:data:`_HUGE_TORQUE`. Returns the torque to apply, (7,) N·m."""
+        if torque.shape != _ACTION_SHAPE:
             raise ActionError(f"action must have shape (7,) (N·m), got {torque.shape}")
         # a finite sum means no NaN and no inf; a sum that overflowed (1e308 + 1e308) is checked
         # element by element, so a huge finite action is clipped, not refused (Python floats:
@@ -298,56 +453,61 @@ class BaxterEnv(gym.Env):
         if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
             raise ActionError("action contains NaN or inf")
         # the motors are ctrl-limited to the effort limits, so MuJoCo clamps a command itself; one
-        # beyond +-1e10, though, it zeroes as a "bad control": clip those here (rare, so not always)
+        # beyond +-1e10, though, it zeroes as a "bad control": clip those here
         if max(values) > _HUGE_TORQUE or min(values) < -_HUGE_TORQUE:
             torque = np.clip(torque, self._low, self._high)
-        if self._ctrl_view is not None:
-            self._ctrl_view[:] = torque
-        else:
-            self.data.ctrl[self._act_ids] = torque
-        state = _MUJOCO_WARNINGS
-        state.stepping = True
-        try:
-            mujoco.mj_step(self.model, self.data)
-        finally:
-            state.stepping = False
-        self._step += 1
-        task = self.task
-        task.after_step(self.physics, self._step * self.control_dt)
-        reward, info = task.reward(self.physics)
-        terminated = task.terminated(self.physics)
-        truncated = self._step >= self._n_steps
-        if self._instability_count() != self._unstable_count:
-            # MuJoCo found NaN, inf or huge positions, velocities or accelerations and reset the
-            # state by itself: the episode is void
-            said = _MUJOCO_WARNINGS.messages
-            detail = said[-1].rstrip(". ") if said else "NaN, inf or huge state"
-            said.clear()
-            self.unstable_ = (f"the simulation became unstable at t = {self.time:.3f} s (MuJoCo: {detail}); "
-                              f"no result of this episode is valid")
-            terminated = True
-            info = {**info, "unstable": self.unstable_}
-        if truncated or terminated:
-            info = {**info, **self.task.info(self.physics)}
-        return self._observation(), reward, terminated, truncated, info
+        return torque
+
+    def _note_instability(self) -> str:
+        """Record that MuJoCo found NaN, inf or huge positions, velocities or accelerations (and
+        reset the state by itself): the episode is void. Returns ``info["unstable"]``."""
+        said = _MUJOCO_WARNINGS.messages
+        detail = said[-1].rstrip(". ") if said else "NaN, inf or huge state"
+        said.clear()
+        self.unstable_ = (f"the simulation became unstable at t = {self.time:.3f} s (MuJoCo: {detail}); "
+                          f"no result of this episode is valid")
+        return self.unstable_
 
     def _observation(self) -> dict[str, np.ndarray]:
+        """The observation (see the module docstring): new float64 arrays, owned by the caller."""
         step = self._step
         reference = self.reference
-        if step <= self._n_steps:
-            q_ref, qd_ref, qdd_ref = reference.q[step], reference.qd[step], reference.qdd[step]
+        if step <= self._n_steps and reference is self._rows_reference:
+            # one copy of the step's row [q_ref, qd_ref, qdd_ref, time] (see _pack_reference)
+            row = self._reference_rows[step].copy()
+            q_ref, qd_ref, qdd_ref, time = row[_Q_REF], row[_QD_REF], row[_QDD_REF], row[_TIME]
         else:
-            q_ref, qd_ref, qdd_ref = reference.at_step(step)
-        data = self.data
-        return {
-            "qpos": data.qpos[self._qpos_adr].copy(),
-            "qvel": data.qvel[self._dof_adr].copy(),
-            "q_ref": q_ref.copy(),
-            "qd_ref": qd_ref.copy(),
-            "qdd_ref": qdd_ref.copy(),
-            "time": np.array([step * self.control_dt]),
-            "task": self.task.observation(self.physics),
-        }
+            if step <= self._n_steps:
+                q_ref, qd_ref, qdd_ref = reference.q[step], reference.qd[step], reference.qdd[step]
+            else:
+                q_ref, qd_ref, qdd_ref = reference.at_step(step)
+            q_ref, qd_ref, qdd_ref = q_ref.copy(), qd_ref.copy(), qdd_ref.copy()
+            time = np.array([step * self.control_dt])
+        # ---- the joint state the agent sees: data.qpos / data.qvel are read here, and only here ----
+        if self._qpos_view is not None:
+            qpos, qvel = self._qpos_view.copy(), self._qvel_view.copy()
+        else:
+            qpos, qvel = self.data.qpos[self._qpos_adr], self.data.qvel[self._dof_adr]   # copies
+        if self._actuator is not None:
+            qpos, qvel = self._actuator.measure(qpos, qvel)   # state delay, quantisation, noise
+        return {"qpos": qpos, "qvel": qvel, "q_ref": q_ref, "qd_ref": qd_ref, "qdd_ref": qdd_ref,
+                "time": time, "task": self._task_observation()}
+
+    def _pack_reference(self, reference: JointReference) -> JointReference:
+        """``reference`` stored as one (n_steps + 1, 22) array of rows [q (7) rad, qd (7) rad/s,
+        qdd (7) rad/s², time (1) s], returned as a :class:`JointReference` whose ``q``, ``qd``
+        and ``qdd`` are views of it (the same values; a change of ``env.reference.q[k]`` is
+        still observed), so that a step copies its reference and time with one copy."""
+        n_steps = reference.n_steps
+        rows = np.empty((n_steps + 1, 22))
+        rows[:, _Q_REF] = reference.q
+        rows[:, _QD_REF] = reference.qd
+        rows[:, _QDD_REF] = reference.qdd
+        rows[:, 21] = np.arange(n_steps + 1) * self.control_dt        # = step * control_dt, bit for bit
+        self._reference_rows = rows
+        self._rows_reference = JointReference(rows[:, _Q_REF], rows[:, _QD_REF], rows[:, _QDD_REF],
+                                              reference.control_dt)
+        return self._rows_reference
 
     @property
     def time(self) -> float:
@@ -371,6 +531,12 @@ class BaxterEnv(gym.Env):
     def scene_sample(self) -> tuple[np.ndarray, np.ndarray]:
         """Every body's position (nbody, 3) m and orientation (nbody, 4) w x y z, for a 3-D replay."""
         return self.data.xpos.copy(), self.data.xquat.copy()
+
+    def true_qpos(self) -> np.ndarray:
+        """The arm's simulated joint angles (7,) rad, s0..w2: the observation's ``qpos`` without
+        the actuation's sensor delay, quantisation and noise (a copy). Episode runners measure
+        tracking with it."""
+        return self.data.qpos[self._qpos_adr].copy()
 
     def motor_saturated(self) -> np.ndarray:
         """Per joint (7,) bool: the simulated motor (command plus built-in gravity compensation)
@@ -401,6 +567,10 @@ class BaxterEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+#: The code of the one function whose ``mj_step`` call may warn of an instability for ``info``.
+_ENV_STEP_CODE = BaxterEnv.step.__code__
 
 
 def _as_action(action: object) -> np.ndarray:

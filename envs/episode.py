@@ -66,8 +66,9 @@ def run_episode(env: gym.Env, controller: Any, *, seed: int | None = None,
     progress : callable, optional
         ``progress(steps_done, n_steps)`` at every recorded sample and at the end.
     blas_threads : int or None, default 1
-        BLAS threads during the loop (threadpoolctl; None leaves the pools alone): the
-        controller's small matrix products are slowed by a busy thread pool.
+        BLAS threads during the loop (threadpoolctl; None leaves the pools alone). The adaptive
+        controller no longer calls BLAS (its products are compiled loops); a controller or
+        environment that makes small BLAS calls is still slowed by a busy thread pool.
     """
     unwrapped = env.unwrapped
     obs, _ = env.reset(seed=seed, options=dict(options) if options else None)
@@ -86,6 +87,12 @@ def run_episode(env: gym.Env, controller: Any, *, seed: int | None = None,
     record_sample = getattr(unwrapped, "record_sample", None)
     scene_sample = getattr(unwrapped, "scene_sample", None) if scene_stride else None
     motor_saturated = getattr(unwrapped, "motor_saturated", None)
+    # the tracking error is the simulated joint angles' (an environment with sensor delay or
+    # noise observes something else; without them the two are the same numbers)
+    true_qpos = getattr(unwrapped, "true_qpos", None)
+    if true_qpos is None or not callable(true_qpos):
+        def true_qpos() -> np.ndarray:
+            return obs["qpos"]
 
     errors = np.full((n_steps + 1, n), np.nan)
     torques = np.full((n_steps, n), np.nan)
@@ -98,12 +105,12 @@ def run_episode(env: gym.Env, controller: Any, *, seed: int | None = None,
     start = time.perf_counter()
     with blas:
         for k in range(n_steps):
-            errors[k] = obs["qpos"] - obs["q_ref"]
+            errors[k] = true_qpos() - obs["q_ref"]
             tau = controller.step(obs)
             torques[k] = tau
             if k % stride == 0:
                 rows["t"].append(k * dt)
-                rows["q"].append(np.array(obs["qpos"], dtype=float))
+                rows["q"].append(np.array(true_qpos(), dtype=float))
                 rows["q_ref"].append(np.array(obs["q_ref"], dtype=float))
                 rows["tau"].append(np.array(tau, dtype=float))
                 if adaptive:
@@ -128,7 +135,7 @@ def run_episode(env: gym.Env, controller: Any, *, seed: int | None = None,
                 done = k + 1
                 break
     wall = time.perf_counter() - start
-    errors[done] = obs["qpos"] - obs["q_ref"]
+    errors[done] = true_qpos() - obs["q_ref"]
     if progress is not None:
         progress(n_steps, n_steps)
     torques = torques[:done]

@@ -136,7 +136,7 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
                       env_kwargs: Mapping[str, Any] | None = None,
                       controller_kwargs: Mapping[str, Any] | None = None, scene_every: float | None = None,
                       progress: Callable[[int, int], None] | None = None,
-                      blas_threads: int | None = 1) -> TrackingResult:
+                      blas_threads: int | None = 1, gains: str = "auto") -> TrackingResult:
     """Build, run and measure one closed-loop episode.
 
     Parameters
@@ -159,7 +159,12 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
     record_every, scene_every, progress, blas_threads :
         See :func:`envs.episode.run_episode`.
     env_kwargs, controller_kwargs : dict, optional
-        Extra ``gym.make`` and controller constructor arguments.
+        Extra ``gym.make`` and controller constructor arguments, e.g. ``env_kwargs={"actuation":
+        "baxter"}`` (:mod:`envs.robot.actuation`).
+    gains : {"auto", "paper", "designed"}
+        Gains of a controller built by name (:func:`envs.robot.make_controller`): "designed" for
+        the environment's actuation, "paper" our reading of the paper, "auto" the paper's under
+        ideal actuation and designed otherwise. Ignored when ``controller_kwargs`` gives ``gains``.
     """
     from .episode import run_episode
 
@@ -172,8 +177,11 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
         dt = float(unwrapped.control_dt)
         if isinstance(controller, str):
             name = controller
+            options = dict(controller_kwargs or {})
+            options.setdefault("gains", gains)
             ctrl = make_controller(name, dt=dt, torque_limits=np.asarray(env.action_space.high, dtype=float),
-                                   config=getattr(unwrapped, "config", None), **dict(controller_kwargs or {}))
+                                   config=getattr(unwrapped, "config", None),
+                                   actuation=getattr(unwrapped, "actuation", None), **options)
         else:
             name, ctrl = type(controller).__name__, controller
         log = run_episode(env, ctrl, seed=seed, options=env_options, max_steps=int(round(duration / dt)),

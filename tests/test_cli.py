@@ -318,7 +318,8 @@ def test_run_chains_every_stage_into_a_run_directory(tmp_path):
     assert data["passed"] is True and run_dir.parent == tmp_path
     assert sorted(p.name for p in run_dir.iterdir()) == ["manifest.json", "metrics.json", "run.rrd", "tracking"]
     assert (tmp_path / "copy.rrd").read_bytes() == (run_dir / "run.rrd").read_bytes()
-    assert data["artifacts"]["tracking"] == {c: f"tracking/{c}.npz" for c in ("rbfnn", "no-nn", "computed-torque")}
+    cases = [f"{c}{preset}" for preset in ("", "-baxter") for c in ("rbfnn", "no-nn", "computed-torque")]
+    assert data["artifacts"]["tracking"] == {c: f"tracking/{c}.npz" for c in cases}
     report = invoke("report", str(run_dir), "--json")
     assert report.exit_code == 0, report.output
     figures = [Path(p) for p in json.loads(report.stdout)["figures"]]

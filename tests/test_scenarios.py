@@ -24,8 +24,8 @@ from cli.scenario import (
 from dmp_pipeline import DemoSet, Trajectory
 from dmp_pipeline.models import DEFAULT_MAX_COMPONENTS, DMPModel
 
-BUNDLED = ("pour", "pour_other_cup", "pour_noisy", "pour_table_map", "draw_sine", "draw_noisy", "draw_moved",
-           "circle_payload")
+BUNDLED = ("pour", "pour_other_cup", "pour_noisy", "pour_table_map", "pour_baxter", "draw_sine", "draw_noisy",
+           "draw_moved", "draw_baxter", "circle_payload")
 
 
 def minimal(**changes) -> dict:
@@ -150,7 +150,7 @@ def test_bad_files(tmp_path):
     broken.write_text("name = \n")
     with pytest.raises(ScenarioError, match="not valid TOML"):
         load_scenario(broken)
-    bundled = "circle_payload, draw_moved, draw_noisy, draw_sine, pour, pour_noisy, pour_other_cup, pour_table_map"
+    bundled = ", ".join(sorted(BUNDLED))
     with pytest.raises(ScenarioError, match=f"bundled scenarios: {bundled}"):
         find_scenario("juggling")
     assert find_scenario(None).name == "pour.toml"
@@ -396,7 +396,13 @@ def test_circle_payload_at_reduced_size(tmp_path):
     assert max(rbfnn["max_abs_error_after_transient"]) <= 0.04
     assert max(rbfnn["max_abs_error_after_transient"]) < max(no_nn["max_abs_error_after_transient"])
     assert rbfnn["payload_mass"] == pytest.approx(0.94)
-    assert [c["check"] for c in metrics["checks"]] == ["within_band"]
+    assert [(c["case"], c["check"]) for c in metrics["checks"]] == [("rbfnn", "within_band"),
+                                                                    ("rbfnn-baxter", "within_band")]
+    # under the baxter actuation preset (designed gains and learning rates): inside the band, and
+    # learning beats no learning on s1, the joint that holds most of the payload
+    baxter, no_nn_baxter = metrics["cases"]["rbfnn-baxter"], metrics["cases"]["no-nn-baxter"]
+    assert max(baxter["max_abs_error_after_transient"]) <= 0.04
+    assert baxter["max_abs_error_after_transient"][1] < no_nn_baxter["max_abs_error_after_transient"][1]
 
 
 def test_the_same_seed_gives_the_same_run(tmp_path):

@@ -2,17 +2,30 @@
 
 Why compiled: after the separable and pending-update organisation of :mod:`.rbf`, a numpy
 step spends most of its time in the overhead of ~50 small numpy calls and per-joint Python
-loops; one fused compiled call removes it, leaving mainly the four BLAS matrix-vector
-products (the memory-bound floor) and the amortised flush (times: ``benchmarks/README.md``).
+loops; one fused compiled call removes it, leaving mainly the four weight-block products (the
+memory-bound floor) and the amortised flush (times: ``benchmarks/README.md``).
 
 :func:`kernel_py`, compiled once per weight dtype by :func:`kernel`, does in its ``STEP``
-mode everything a step needs except the flush's gemm: observation checks (sizes, NaN/inf,
-the time step), the control law (eqs. 30-37), the four RBF estimates of eq. (41) with their
-pending-update kernel sums, the torque (eq. 36) with clipping and the anti-windup hold, and
-the bookkeeping of the update law (eq. 48). Its other modes serve
-:class:`.rbf.FastDynamicsNetworks` (``estimate``, ``update``, the flush coefficients and the
-flush of the transposed blocks), so the estimate code is compiled only once per dtype. The
-plain implementation uses :func:`law_step` and :func:`finish_step` around its numpy networks.
+mode everything a step needs: observation checks (sizes, NaN/inf, the time step), the
+control law (eqs. 30-37), the four RBF estimates of eq. (41) with their pending-update kernel
+sums, the torque (eq. 36) with clipping and the anti-windup hold, and the bookkeeping of the
+update law (eq. 48). Its ``FLUSH`` mode adds the pending updates to the weights. Its other
+modes serve :class:`.rbf.FastDynamicsNetworks` (``estimate``, ``update``, the flush
+coefficients), so the estimate code is compiled only once per dtype. The plain
+implementation uses :func:`law_step` and :func:`finish_step` around its numpy networks.
+
+No BLAS: the products with the weights (a matrix-vector product per block and step, a
+matrix product per block and flush) are explicit loops (:func:`_products`,
+:func:`_add_pending`), single-threaded, so a step's speed and result do not depend on a BLAS
+library or its thread pool. With the BLAS products and OpenBLAS's default pool (2 threads on
+the 2-core benchmark machine) a flush took 3-22 ms instead of 0.5-1 ms on one thread, and the
+README's loop ran 5,200 steps/s with the other core busy (12,600-12,800 with
+``OPENBLAS_NUM_THREADS=1``). Limiting the pool with threadpoolctl around the flush alone
+(17 us per limit) gave 12,200, but left each step's gemv, and its rounding, to the pool; the
+loops give 12,800-13,500 whatever the pool (``benchmarks/README.md``). Their cost: the
+products run at the speed of OpenBLAS's single thread in float32 (the memory-bound floor;
+float64 ~14 % slower), the flush ~30 % slower than its sgemm (16 against 12.6 us per step,
+amortised).
 
 State lives in a few flat arrays so that a call has few arguments (numba's dispatch cost
 grows with their number, ~0.1 us each):
@@ -22,15 +35,22 @@ grows with their number, ~0.1 us each):
   float64 scalars (``CS_*``), ``ci`` int64 counters and flags (``CI_*``, then the per-joint
   violation and clipping counts);
 * networks, built by :class:`.rbf.FastDynamicsNetworks`: the weights ``V`` (one flat buffer,
-  block ``b`` at ``ni[NI_VOFF + b]``, shape ``(N, w_b)`` or, with ``ni[NI_TRANS + b]``,
-  ``(w_b, N)``), the activations of the pending steps ``P`` ``(4, K, N)``, the flush
-  coefficients ``B``, a float64 buffer ``nf`` holding named arrays (``F_*``, see
-  :func:`nf_shapes` and :func:`_arrays`) and int64 sizes and counters ``ni`` (``NI_*``).
+  block ``b`` a C-ordered ``(w_b, N)`` array at ``ni[NI_VOFF + b]``: one row per weight
+  column, so both products run along rows of ``N`` weights), the activations of the pending
+  steps ``P`` ``(4, K, N)``, the flush coefficients ``B``, a float64 buffer ``nf`` holding
+  named arrays (``F_*``, see :func:`nf_shapes` and :func:`_arrays`) and int64 sizes and
+  counters ``ni`` (``NI_*``).
 
-No fastmath: every operation is IEEE, in a fixed order, so runs are bit-identical. Compile
-time (``cache=True``, so once per machine and source version): ~14-22 s for the first
-weight dtype on an idle / loaded 2-core VM, ~9 s for the second; loading the cached kernel
-takes ~0.3-0.6 s (see ``benchmarks/bench_control.py``).
+Floating point: a fixed order everywhere, so runs are bit-identical. The per-step dot
+products (:func:`_dots`) are compiled with numba's ``fastmath={"reassoc", "contract"}``: LLVM
+sums each in SIMD lanes with fused multiply-adds, in an order fixed when it compiles (the
+BLAS gemv they replace did the same); as one serial chain of additions block 0's products
+took 97 us instead of 18. The flush (:func:`_add_pending`) uses fused multiply-adds
+(``contract``) without reassociation; everything else is plain IEEE arithmetic.
+
+Compile time (``cache=True``, so once per machine and source version): ~12-14 s for the first
+weight dtype on the 2-core VM (more when it is loaded), ~6.5 s for the second; loading the
+cached kernel takes ~0.3 s (see ``benchmarks/bench_control.py``).
 """
 from __future__ import annotations
 
@@ -42,22 +62,30 @@ from numba import njit, types
 
 #: Helpers called only from compiled code: no CPython wrapper to compile.
 _internal = njit(cache=True, no_cpython_wrapper=True)
+#: The same for the dot products of :func:`_dots`: sums in SIMD lanes with fused multiply-adds
+#: (see the module docstring).
+_vectorised = njit(cache=True, no_cpython_wrapper=True, fastmath={"reassoc", "contract"})
+#: The same for the flush (:func:`_add_pending`): fused multiply-adds, no reassociation.
+_fused = njit(cache=True, no_cpython_wrapper=True, fastmath={"contract"})
 
 # ---- controller: rows of cf (each (n,))
-CF_LO, CF_HI, CF_ZLOW, CF_ZHIGH, CF_K1, CF_K2, CF_LIMIT = 0, 1, 2, 3, 4, 5, 6
-CF_E, CF_PHI, CF_VD, CF_VDD, CF_EV, CF_FEEDBACK, CF_RAW, CF_TORQUE, CF_COMP = 7, 8, 9, 10, 11, 12, 13, 14, 15
-CF_ROWS = CF_COMP + 4
+#: (CF_LEARN: per-joint learning factors Lambda, 1 by default; CF_EVL: Lambda e_v, the error eq. (48)
+#: learns from; see :class:`.rbf.NetworkConfig` ``joint_scale``)
+CF_LO, CF_HI, CF_ZLOW, CF_ZHIGH, CF_K1, CF_K2, CF_KB, CF_LIMIT, CF_LEARN = 0, 1, 2, 3, 4, 5, 6, 7, 8
+CF_E, CF_PHI, CF_VD, CF_VDD, CF_EV, CF_FEEDBACK, CF_RAW, CF_TORQUE, CF_COMP = 9, 10, 11, 12, 13, 14, 15, 16, 17
+CF_EVL = CF_COMP + 4
+CF_ROWS = CF_COMP + 5
 # ---- controller: cs scalars
-CS_T0, CS_TPREV, CS_DT, CS_DELTA0, CS_DELTAINF, CS_A, CS_BARRIER, CS_TIME, CS_DELTA = range(9)
-CS_SIZE = 9
+CS_T0, CS_TPREV, CS_DT, CS_DELTA0, CS_DELTAINF, CS_A, CS_TIME, CS_DELTA = range(8)
+CS_SIZE = 8
 # ---- controller: ci counters and flags, then violations (n) and clipped torques (n) per joint
 CI_STEPS, CI_HELD, CI_VIOLATIONS, CI_LEARNING, CI_ANTIWINDUP, CI_HASPREV = range(6)
 CI_HEADER = 6
 
 # ---- modes of kernel_py
-STEP, ESTIMATE, UPDATE, FLUSH_NARROW, COEFFICIENTS = range(5)
-# ---- step status (>= 0: success; FLUSH: the networks' pending buffer is full)
-OK, FLUSH = 0, 1
+STEP, ESTIMATE, UPDATE, FLUSH, COEFFICIENTS = range(5)
+# ---- step status (>= 0: success; FULL: the networks' pending buffer is full, flush it)
+OK, FULL = 0, 1
 ERR_SHAPE = -1            # -1 - row: observation row (OBS_KEYS order) of the wrong size
 ERR_TIME_SHAPE = -6
 ERR_TIME_NONFINITE = -7
@@ -70,9 +98,8 @@ NI_N, NI_NODES, NI_SPLIT, NI_N1, NI_N2, NI_NN, NI_K, NI_PENDING, NI_READY = rang
 NI_W = 9                  # 4 block widths
 NI_VOFF = 13              # 4 offsets of the blocks in V
 NI_YOFF = 17              # 4 offsets of the blocks' products in the product vector
-NI_TRANS = 21             # 4 flags: block stored as (w, N)
-NI_YSIZE = 25             # length of the product vector (sum of the widths)
-NI_F = 26                 # offsets of the named float64 arrays in nf (F_* order)
+NI_YSIZE = 21             # length of the product vector (sum of the widths)
+NI_F = 22                 # offsets of the named float64 arrays in nf (F_* order)
 # ---- networks: named arrays in nf
 (F_MID, F_CHI, F_UNIT, F_ALPHA, F_BETA, F_GAIN, F_G, F_CT, F_X, F_TAB, F_FAC, F_TT, F_UT, F_E, F_R,
  F_DOTS) = range(16)
@@ -151,12 +178,12 @@ def _law(q, qd, q_ref, qd_ref, qdd_ref, time, cf, cs, ci):
     inv_delta = 1.0 / delta
     ratio = delta_dot * inv_delta                                  # delta_dot / delta
     curvature = (delta_ddot * delta - delta_dot * delta_dot) * inv_delta * inv_delta
-    barrier = cs[CS_BARRIER] * inv_delta
     violated = 0
     for i in range(n):
         lo, hi = cf[CF_LO, i], cf[CF_HI, i]
         z_low, z_high = cf[CF_ZLOW, i], cf[CF_ZHIGH, i]
         k1, k2 = cf[CF_K1, i], cf[CF_K2, i]
+        barrier = cf[CF_KB, i] * inv_delta                         # k_b,i / delta
         err = q[i] - q_ref[i]
         err_dot = qd[i] - qd_ref[i]
         z = err * inv_delta                                        # e / delta
@@ -181,6 +208,7 @@ def _law(q, qd, q_ref, qd_ref, qdd_ref, time, cf, cs, ci):
         cf[CF_VD, i] = v
         cf[CF_VDD, i] = v_dot
         cf[CF_EV, i] = ev
+        cf[CF_EVL, i] = ev * cf[CF_LEARN, i]
         cf[CF_FEEDBACK, i] = -k2 * ev - barrier * l_prime * phi    # eq. (36) without the NN terms
     return violated
 
@@ -259,12 +287,32 @@ def _arrays(nf, ni):
 
 @_internal
 def _block(V, ni, b):
-    """Weights of block ``b``: ``(N, w)``, or ``(w, N)`` for a transposed block."""
+    """Weights of block ``b``, ``(w, N)``: row ``c`` holds weight column ``c`` of the block."""
     N, w, start = ni[NI_NN], ni[NI_W + b], ni[NI_VOFF + b]
-    flat = V[start:start + N * w]
-    if ni[NI_TRANS + b]:
-        return flat.reshape((w, N))
-    return flat.reshape((N, w))
+    return V[start:start + N * w].reshape((w, N))
+
+
+@_vectorised
+def _dots(W, p, y):
+    """``y = W p`` for ``W`` (w, N), ``p`` (N,): one dot product per row, summed in SIMD lanes
+    (``reassoc``) with fused multiply-adds (``contract``), in the weights' dtype (as BLAS gemv)."""
+    N = p.size
+    for c in range(W.shape[0]):
+        row = W[c]
+        y[c] = 0.0
+        s = y[c]                                                   # zero of the weights' dtype
+        for j in range(N):
+            s += row[j] * p[j]
+        y[c] = s
+
+
+@_internal
+def _products(V, P, ni, k, y):
+    """The four blocks' products with this step's activations, ``y_b = V_b P[b, k]`` (eq. 41
+    before the readout), into the product vector ``y`` (block ``b`` at ``ni[NI_YOFF + b]``)."""
+    for b in range(4):
+        start = ni[NI_YOFF + b]
+        _dots(_block(V, ni, b), P[b, k], y[start:start + ni[NI_W + b]])
 
 
 @_internal
@@ -328,16 +376,9 @@ def _estimate(V, P, nf, ni, out):
             base = i * n2
             for j in range(n2):
                 p[base + j] = t1 * tab[b, n1 + j]
-    # the four blocks' products with the weights (BLAS gemv)
+    # the four blocks' products with the weights
     y = np.empty(ni[NI_YSIZE], dtype=V.dtype)
-    for b in range(4):
-        start = ni[NI_YOFF + b]
-        yb = y[start:start + ni[NI_W + b]]
-        W = _block(V, ni, b)
-        if ni[NI_TRANS + b]:
-            np.dot(W, P[b, k], yb)
-        else:
-            np.dot(P[b, k], W, yb)
+    _products(V, P, ni, k, y)
     # sub-grid coefficients of this step: C on blocks 0, 1 and r on 0-3 see the other blocks' centres
     g0, g1, g2, g3 = g[0], g[1], g[2], g[3]
     g23, g01 = g2 * g3, g0 * g1
@@ -467,35 +508,64 @@ def _pending_coefficients(nf, ni, out):
                     B[tau, i] = rr * E[tau, i]
 
 
-@_internal
-def _add_pending_transposed(V, P, ni, B):
-    """The flush of the transposed (narrow) blocks: ``V_b^T <- V_b^T + B_b^T P_b[:k]`` with the
-    coefficients ``B`` of :func:`_pending_coefficients` (BLAS gemm is slow for 7-row matrices).
-    Four pending steps per pass over a weight row."""
+@_fused
+def _add_pending(V, P, ni, B):
+    """The flush: ``V_b <- V_b + B_b^T P_b[:k]`` for every block (``V_b`` stored ``(w_b, N)``)
+    with the coefficients ``B`` of :func:`_pending_coefficients`, then no update is pending.
+
+    Register blocking by hand: two weight rows and four pending steps per pass along the rows,
+    so that each loaded activation serves two rows and each weight is loaded and stored once
+    per four steps. The inner loop runs in SIMD lanes over the weights without reassociation
+    (each weight is its own sum, in the order tau = 0, 1, ...), each term a fused multiply-add
+    (``contract``: 13 % faster than a multiply and an add). ~22-30 GMAC/s in float32 on the
+    benchmark machine, against ~37 for OpenBLAS's sgemm on one thread (measured alternatives:
+    three rows per pass was 12 % faster, ~2 us per step, not worth a third remainder case;
+    eight steps or four rows per pass were slower: too few registers).
+    """
     k = ni[NI_PENDING]
     start = 0
     for b in range(4):
         w = ni[NI_W + b]
-        if ni[NI_TRANS + b]:
-            Bb = B[start:start + k * w].reshape((k, w))
-            Vt = _block(V, ni, b)
-            N = Vt.shape[1]
-            for c in range(w):
-                v = Vt[c]
-                tau = 0
-                while tau + 4 <= k:
-                    s0, s1, s2, s3 = Bb[tau, c], Bb[tau + 1, c], Bb[tau + 2, c], Bb[tau + 3, c]
-                    p0, p1, p2, p3 = P[b, tau], P[b, tau + 1], P[b, tau + 2], P[b, tau + 3]
+        Bb = B[start:start + k * w].reshape((k, w))
+        Vb = _block(V, ni, b)
+        Pb = P[b]
+        N = Vb.shape[1]
+        c = 0
+        while c < w:
+            pair = c + 1 < w
+            v0 = Vb[c]
+            v1 = Vb[c + 1] if pair else Vb[c]
+            tau = 0
+            while tau + 4 <= k:
+                p0, p1, p2, p3 = Pb[tau], Pb[tau + 1], Pb[tau + 2], Pb[tau + 3]
+                s00, s01, s02, s03 = Bb[tau, c], Bb[tau + 1, c], Bb[tau + 2, c], Bb[tau + 3, c]
+                if pair:
+                    d = c + 1
+                    s10, s11, s12, s13 = Bb[tau, d], Bb[tau + 1, d], Bb[tau + 2, d], Bb[tau + 3, d]
                     for j in range(N):
-                        v[j] += (s0 * p0[j] + s1 * p1[j]) + (s2 * p2[j] + s3 * p3[j])
-                    tau += 4
-                while tau < k:
-                    s0 = Bb[tau, c]
-                    p0 = P[b, tau]
+                        a0, a1, a2, a3 = p0[j], p1[j], p2[j], p3[j]
+                        v0[j] = (((v0[j] + s00 * a0) + s01 * a1) + s02 * a2) + s03 * a3
+                        v1[j] = (((v1[j] + s10 * a0) + s11 * a1) + s12 * a2) + s13 * a3
+                else:
                     for j in range(N):
-                        v[j] += s0 * p0[j]
-                    tau += 1
+                        v0[j] = (((v0[j] + s00 * p0[j]) + s01 * p1[j]) + s02 * p2[j]) + s03 * p3[j]
+                tau += 4
+            while tau < k:
+                p0 = Pb[tau]
+                s00 = Bb[tau, c]
+                if pair:
+                    s10 = Bb[tau, c + 1]
+                    for j in range(N):
+                        a0 = p0[j]
+                        v0[j] += s00 * a0
+                        v1[j] += s10 * a0
+                else:
+                    for j in range(N):
+                        v0[j] += s00 * p0[j]
+                tau += 1
+            c += 2
         start += k * w
+    ni[NI_PENDING] = 0
 
 
 def kernel_py(mode, x0, x1, x2, x3, x4, time, cf, cs, ci, V, P, nf, ni, B):
@@ -504,20 +574,20 @@ def kernel_py(mode, x0, x1, x2, x3, x4, time, cf, cs, ci, V, P, nf, ni, B):
     ``mode``:
 
     * ``STEP``: one control step on the observation rows ``x0..x4`` (qpos, qvel, q_ref, qd_ref,
-      qdd_ref) and ``time``. Returns ``OK``, ``FLUSH`` (the caller then flushes the networks'
+      qdd_ref) and ``time``. Returns ``OK``, ``FULL`` (the caller then flushes the networks'
       pending updates) or a negative ``ERR_*`` (nothing changed).
     * ``ESTIMATE``: the estimates for theta, theta_dot, v_d, v_d_dot = ``x0..x3`` into
       ``cf[CF_COMP:CF_COMP + 4]`` (:meth:`.rbf.FastDynamicsNetworks.estimate`).
-    * ``UPDATE``: eq. (48) with ``e_v = x0``; ``FLUSH`` when the pending buffer is full.
-    * ``FLUSH_NARROW``: the pending coefficients into ``B`` and the flush of the transposed
-      (narrow) blocks; the caller adds the others by BLAS gemm, then clears the pending count.
+    * ``UPDATE``: eq. (48) with ``e_v = x0``; ``FULL`` when the pending buffer is full.
+    * ``FLUSH``: the pending coefficients into ``B``, their updates added to the weights
+      (:func:`_add_pending`); no update is pending afterwards (the caller renormalises).
     * ``COEFFICIENTS``: the pending coefficients into ``B`` only.
     """
     # (one call site per helper: each is inlined once)
-    if mode == COEFFICIENTS or mode == FLUSH_NARROW:
+    if mode == COEFFICIENTS or mode == FLUSH:
         _pending_coefficients(nf, ni, B)
-        if mode == FLUSH_NARROW:
-            _add_pending_transposed(V, P, ni, B)
+        if mode == FLUSH:
+            _add_pending(V, P, ni, B)
         return OK
     violated = 0
     with_nn = mode == ESTIMATE
@@ -540,8 +610,8 @@ def kernel_py(mode, x0, x1, x2, x3, x4, time, cf, cs, ci, V, P, nf, ni, B):
         update = _finish(cf, ci, violated, with_nn)
         if not update:
             ni[NI_READY] = 0
-    if update and _update(nf, ni, cf[CF_EV] if mode == STEP else x0):
-        return FLUSH
+    if update and _update(nf, ni, cf[CF_EVL] if mode == STEP else x0):
+        return FULL
     return OK
 
 

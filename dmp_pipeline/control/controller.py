@@ -14,7 +14,8 @@ Control law (one call of :meth:`AdaptiveNeuralController.step`, n joints, every 
        tau = -k2 e_v - k_b Q_dot(phi) phi / delta + M-hat v_d_dot + C-hat v_d + G-hat + r-hat   (36)
 
    with ``Q_dot = diag(L_i'(z_i))`` (eq. 37) and the RBF estimates of eq. (41)
-   (:mod:`.rbf`). ``k_b = 1`` N·m·rad is the paper's (implicit) weight of the barrier term.
+   (:mod:`.rbf`). ``k_b = diag(k_b,i)`` weighs the barrier term per joint; ``k_b = 1`` N·m·rad
+   is the paper's (implicit) weight.
 3. Weight update (eq. 48), one explicit Euler step of ``dt`` after the torque is computed.
 
 ``v_d_dot`` is the analytic derivative of eq. (33) (needs only the measured velocity and the
@@ -44,9 +45,9 @@ estimates (:class:`.rbf.FastDynamicsNetworks`), the torque and the update bookke
 (its speed is measured by ``benchmarks/bench_control.py``, figures in benchmarks/README.md).
 Observations of other types (lists, other dtypes, non-contiguous or read-only arrays) take a
 checked path that converts them first, with the same result. ``implementation="plain"`` runs
-the direct transcription :class:`.rbf.PlainDynamicsNetworks` (the reference). The BLAS
-products are small and a busy thread pool slows them: limit BLAS to one thread
-(threadpoolctl), as :func:`envs.evaluate.evaluate_tracking` does.
+the direct transcription :class:`.rbf.PlainDynamicsNetworks` (the reference). The fast path
+calls no BLAS (its weight products are compiled loops on one thread), so its speed does not
+depend on a BLAS thread pool and nothing needs to be limited around it.
 
 Baselines with the same ``step(obs) -> tau`` interface: ``AdaptiveNeuralController(...,
 learning=False)`` (weights held at zero, "no-nn") and :class:`ComputedTorqueController`
@@ -64,7 +65,7 @@ import mujoco
 import numpy as np
 
 from ..errors import InvalidInputError
-from ..validation import check_number, check_per_joint, check_positive
+from ..validation import check_number, check_per_joint
 from . import _kernels as K
 from .rbf import (
     FastDynamicsNetworks,
@@ -113,13 +114,16 @@ class ControllerGains:
     k2 : float or sequence of n floats, default 10.0
         Velocity-loop gain of eq. (36), N·m·s/rad (Baxter's, 20 on s0-e1 and 2 on the light
         wrist joints, are :func:`envs.robot.baxter_gains`).
-    barrier : float, default 1.0
-        Weight ``k_b`` of the barrier term ``Q_dot phi / delta`` of eq. (36), N·m·rad (the paper: 1).
+    barrier : float or sequence of n floats, default 1.0
+        Weight ``k_b`` of the barrier term ``k_b Q_dot phi / delta`` of eq. (36), N·m·rad (the
+        paper: 1); a sequence gives one weight per joint (``k_b = diag(k_b,i)``).
+
+    All three must be finite and > 0 (checked by the controller, which knows ``n``).
     """
 
     k1: float | tuple[float, ...] = 5.0
     k2: float | tuple[float, ...] = 10.0
-    barrier: float = 1.0
+    barrier: float | tuple[float, ...] = 1.0
 
 
 @dataclass(slots=True)
@@ -226,6 +230,8 @@ class AdaptiveNeuralController:
     ----------
     networks : FastDynamicsNetworks or PlainDynamicsNetworks
         The four RBF estimates (their weights start at zero).
+    k1, k2, barrier : ndarray of shape (n,)
+        The gains of ``gains`` per joint (1/s, N·m·s/rad, N·m·rad).
     last_ : ControlStep or None
         Diagnostics of the last step.
     delta0_ : float or None
@@ -260,7 +266,7 @@ class AdaptiveNeuralController:
         self.gains = gains or ControllerGains()
         self.k1 = check_per_joint("k1", self.gains.k1, n)
         self.k2 = check_per_joint("k2", self.gains.k2, n)
-        check_positive("barrier gain", self.gains.barrier)
+        self.barrier = check_per_joint("barrier", self.gains.barrier, n)
         self.envelope = envelope or Envelope()
         self.network = network or NetworkConfig()
         if implementation not in ("fast", "plain"):
@@ -279,9 +285,12 @@ class AdaptiveNeuralController:
         self._reader = _ObservationReader(n)
         # state of the compiled step (rows / entries named in ._kernels)
         self._cf = np.zeros((K.CF_ROWS, n))
-        self._cf[K.CF_K1], self._cf[K.CF_K2], self._cf[K.CF_LIMIT] = self.k1, self.k2, self.torque_limits
+        cf = self._cf
+        cf[K.CF_K1], cf[K.CF_K2], cf[K.CF_KB], cf[K.CF_LIMIT] = self.k1, self.k2, self.barrier, self.torque_limits
+        self.joint_scale = check_per_joint("network joint_scale", self.network.joint_scale, n, positive=False)
+        cf[K.CF_LEARN] = self.joint_scale
         self._cs = np.zeros(K.CS_SIZE)
-        self._cs[K.CS_DT], self._cs[K.CS_BARRIER] = self.dt, self.gains.barrier
+        self._cs[K.CS_DT] = self.dt
         if implementation == "fast":
             self._kernel = K.kernel(self.network.weight_dtype)
             self._kernel_args = (self._cf, self._cs, self._ci, *self.networks.kernel_arrays)
@@ -419,7 +428,7 @@ class AdaptiveNeuralController:
             cf[K.CF_COMP:K.CF_COMP + 4] = self.networks.estimate(values[0].copy(), values[1].copy(),
                                                                  cf[K.CF_VD].copy(), cf[K.CF_VDD].copy())
         if K.finish_step(cf, ci, violated, self.learning):
-            self.networks.update(cf[K.CF_EV].copy())                  # eq. (48)
+            self.networks.update(cf[K.CF_EVL].copy())                 # eq. (48), Lambda e_v
         return K.OK
 
     def _raise(self, status: int, obs: Mapping[str, np.ndarray]) -> None:

@@ -68,29 +68,31 @@ speed (tested equal to 1e-11 in float64, through flushes and renormalisations):
 * separable activations, computed once per block and shared by the four networks;
 * the weights of each activation block stored side by side, so one matrix-vector product
   per block (four per step) gives all four estimates, and a small readout combines them;
-  the 7-wide r blocks (theta_dot, v_d, v_d_dot sub-grids) are stored transposed, ``(n, N)``,
-  where BLAS gemv is a few long dot products (4 us instead of 7 us each);
+  every block is stored transposed, ``(w, N)`` (one row of ``N`` weights per weight column),
+  so the product is ``w`` long dot products and the flush runs along the rows;
 * the ``rho`` decay of eq. (48) kept as one scalar factor per network (``W = alpha V``,
   renormalised at a flush when ``alpha < 1e-6``);
 * the rank-1 updates of the last ``flush_every`` steps kept pending: their effect on a new
   output is a sum over the pending steps of kernel values ``phi_tau . phi_t``, and for a
   tensor grid ``P_tau . P_t`` is the product of the two groups' table dot products (27 and
   81 terms); every ``flush_every`` steps they are added to the weights in one matrix
-  product per block (BLAS gemm; a small compiled loop for the transposed 7-row blocks,
-  where gemm is slow).
+  product per block.
 
 Organisation
 ------------
-Everything a step does except the flush's gemm runs in one compiled call
-(:mod:`._kernels`, numba, no fastmath, so results are bit-identical run to run): the
-observation checks and the control law, the activations, the four BLAS mat-vec products,
-the readout with the pending kernel sums, the torque and the update bookkeeping. Small numpy
-calls would dominate a step otherwise. The four mat-vec products read every weight once per
-step: they are the floor of any implementation. A rank-1 update of all weights in place each
-step (BLAS ``ger``) costs more than the pending scheme (the flush plus the kernel sums);
-``flush_every = 32`` sits in the flat middle of the measured range. Weights may be stored in
-float32 (the default; torques stay within 5e-7 relative of the float64 reference). The
-measured times of each part are in ``benchmarks/README.md`` (``bench_control.py``).
+A step is one compiled call (:mod:`._kernels`, numba; results are bit-identical run to run):
+the observation checks and the control law, the activations, the four mat-vec products, the
+readout with the pending kernel sums, the torque and the update bookkeeping; a flush is a
+second one. Small numpy calls would dominate a step otherwise. The products are compiled
+loops, not BLAS, so neither their speed nor their result depends on a BLAS thread pool
+(OpenBLAS's default two threads made the flush 5-25x slower on a busy 2-core machine; see
+:mod:`._kernels`). The four mat-vec products
+read every weight once per step: they are the floor of any implementation. A rank-1 update
+of all weights in place each step (BLAS ``ger``) costs more than the pending scheme (the
+flush plus the kernel sums); ``flush_every = 32`` sits in the flat middle of the measured
+range. Weights may be stored in float32 (the default; torques stay within 5e-7 relative of
+the float64 reference). The measured times of each part are in ``benchmarks/README.md``
+(``bench_control.py``).
 """
 
 from __future__ import annotations
@@ -101,7 +103,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import blas
 
 from ..errors import InvalidInputError
 from ..validation import check_choice, check_int, check_number, check_positive, check_vector
@@ -412,6 +413,14 @@ class NetworkConfig:
         Storage of the fast path's weights (the plain path is always float64).
     flush_every : int, default 32
         Fast path: pending rank-1 updates added to the weights every this many steps.
+    joint_scale : float or sequence of n floats, default 1.0
+        Per-joint learning factors ``Lambda`` (>= 0; not in the paper): every network learns joint
+        ``i``'s column from ``Lambda_i e_v_i`` instead of ``e_v_i``, i.e. eq. (48) with ``e_v``
+        replaced by ``Lambda e_v`` (``Lambda = 1``: the paper's law, bit for bit). The stability
+        argument of eqs. (45)-(49) holds with ``V_2``'s weight terms divided column by column by
+        ``Lambda_i`` (the ``rho`` term then reads ``rho / Lambda_i``). Why: ``Gamma`` is one matrix
+        for all joints, so without it the joint that can carry the least adaptation gain sets the
+        learning speed of every joint (:func:`envs.robot.controllers.designed_learning_rates`).
     """
 
     nodes: int = 3
@@ -426,12 +435,20 @@ class NetworkConfig:
     rho_r: float = 1e-3
     weight_dtype: str = "float32"
     flush_every: int = 32
+    joint_scale: float | tuple[float, ...] = 1.0
 
     def __post_init__(self) -> None:
         for name in ("gamma_m", "gamma_c", "gamma_g", "gamma_r", "rho_m", "rho_c", "rho_g", "rho_r"):
             check_number(f"network {name}", getattr(self, name), minimum=0.0)
         check_choice("weight_dtype", self.weight_dtype, ("float32", "float64"))
         object.__setattr__(self, "flush_every", check_int("flush_every", self.flush_every, minimum=1))
+        scale = np.atleast_1d(np.asarray(self.joint_scale, dtype=float)) if not isinstance(self.joint_scale, str) \
+            else np.array([np.nan])
+        if scale.ndim != 1 or not np.all(np.isfinite(scale)) or np.any(scale < 0):
+            raise InvalidInputError(f"network joint_scale must be a number or n numbers, finite and >= 0, "
+                                    f"got {self.joint_scale!r}")
+        object.__setattr__(self, "joint_scale", float(scale[0]) if np.ndim(self.joint_scale) == 0
+                           else tuple(scale.tolist()))
 
     def gamma(self, network: str) -> float:
         """``Gamma`` of a network (``"M"``, ``"C"``, ``"G"`` or ``"r"``)."""
@@ -564,9 +581,6 @@ class FastDynamicsNetworks(_DynamicsNetworksBase):
 
     #: Column order of each block's weight matrix (the kernels rely on it).
     _COLUMNS = {0: ("M", "C", "G", "r"), 1: ("r", "C"), 2: ("r",), 3: ("r",)}
-    #: Blocks narrower than this are stored transposed, ``(w, N)``: BLAS gemv is then a few
-    #: long dot products (faster for the 7-wide r blocks; see the module docstring).
-    _TRANSPOSE_BELOW = 16
 
     def __init__(self, blocks: Sequence[GridSpec], dt: float, config: NetworkConfig | None = None) -> None:
         super().__init__(blocks, dt, config or NetworkConfig())
@@ -574,7 +588,6 @@ class FastDynamicsNetworks(_DynamicsNetworksBase):
             raise InvalidInputError("the fast path needs the same number of nodes per dimension in every block")
         n, nodes = self.n, self.blocks[0].nodes
         self._dtype = np.dtype(self.config.weight_dtype)
-        self._gemm = blas.sgemm if self._dtype == np.float32 else blas.dgemm
         N = self.blocks[0].n_nodes
         K = self.config.flush_every
         split = n // 2                                  # the larger group last: long inner loops
@@ -593,7 +606,6 @@ class FastDynamicsNetworks(_DynamicsNetworksBase):
                 width += cols
             widths.append(width)
         self._widths = widths
-        self._transposed = [w < self._TRANSPOSE_BELOW for w in widths]
         pad = 64 // self._dtype.itemsize                # blocks start on 64-byte boundaries
         v_offsets, total = [], 0
         for w in widths:
@@ -602,11 +614,9 @@ class FastDynamicsNetworks(_DynamicsNetworksBase):
         raw = np.zeros(total + pad, dtype=self._dtype)
         shift = (-raw.ctypes.data % 64) // self._dtype.itemsize
         self._Vflat = raw[shift:shift + total]
-        self._Vstore = []                               # as stored: (N, w) or (w, N), C-ordered
-        for b, w in enumerate(widths):
-            flat = self._Vflat[v_offsets[b]:v_offsets[b] + N * w]
-            self._Vstore.append(flat.reshape((w, N) if self._transposed[b] else (N, w)))
-        self._V = [v.T if t else v for v, t in zip(self._Vstore, self._transposed, strict=True)]   # all (N, w)
+        self._Vstore = [self._Vflat[o:o + N * w].reshape(w, N)          # as stored: (w, N), C-ordered
+                        for o, w in zip(v_offsets, widths, strict=True)]
+        self._V = [v.T for v in self._Vstore]                               # the same as (N, w) views
         self._P = np.zeros((4, K, N), dtype=self._dtype)               # activations of pending steps
         self._B = np.zeros(K * sum(widths), dtype=self._dtype)          # flush coefficients
         # sizes and offsets for the kernels
@@ -618,7 +628,6 @@ class FastDynamicsNetworks(_DynamicsNetworksBase):
             ni[_kernels.NI_W + b] = widths[b]
             ni[_kernels.NI_VOFF + b] = v_offsets[b]
             ni[_kernels.NI_YOFF + b] = y_offsets[b]
-            ni[_kernels.NI_TRANS + b] = self._transposed[b]
         ni[_kernels.NI_YSIZE] = sum(widths)
         shapes = _kernels.nf_shapes(n, nodes, n1 + n2, K)
         sizes = [math.prod(s) for s in shapes]
@@ -686,14 +695,14 @@ class FastDynamicsNetworks(_DynamicsNetworksBase):
         if not self._ni[_kernels.NI_READY]:
             raise InvalidInputError("call estimate() before update()")
         e_v = self._input("e_v", e_v, self.n)
-        if self._call(_kernels.UPDATE, e_v, e_v, e_v, e_v) == _kernels.FLUSH:
+        if self._call(_kernels.UPDATE, e_v, e_v, e_v, e_v) == _kernels.FULL:
             self.flush()
 
-    def _coefficients(self, mode: int = _kernels.COEFFICIENTS) -> list[np.ndarray]:
+    def _coefficients(self) -> list[np.ndarray]:
         """Rows of the pending updates per block, ``(k, w_b)`` views of the flush buffer."""
         k = int(self._ni[_kernels.NI_PENDING])
         x = self._io_time
-        self._call(mode, x, x, x, x)
+        self._call(_kernels.COEFFICIENTS, x, x, x, x)
         views, start = [], 0
         for w in self._widths:
             views.append(self._B[start:start + k * w].reshape(k, w))
@@ -701,18 +710,12 @@ class FastDynamicsNetworks(_DynamicsNetworksBase):
         return views
 
     def flush(self) -> None:
-        """Add the pending rank-1 updates to the stored weights: one BLAS gemm per block, a compiled
-        loop for the narrow (transposed) blocks; then renormalise decay factors below 1e-6."""
-        k = int(self._ni[_kernels.NI_PENDING])
-        if k == 0:
+        """Add the pending rank-1 updates to the stored weights (``V_b += B_b^T P_b``, one compiled
+        call for the four blocks); then renormalise decay factors below 1e-6."""
+        if not self._ni[_kernels.NI_PENDING]:
             return
-        gemm = self._gemm
-        # the coefficients, and the transposed (narrow) blocks' update, in the kernel
-        for b, B in enumerate(self._coefficients(_kernels.FLUSH_NARROW)):
-            if not self._transposed[b]:
-                # V <- V + P^T B in place (V^T is Fortran-ordered)
-                gemm(1.0, B.T, self._P[b, :k].T, beta=1.0, c=self._Vstore[b].T, overwrite_c=True, trans_b=True)
-        self._ni[_kernels.NI_PENDING] = 0
+        x = self._io_time
+        self._call(_kernels.FLUSH, x, x, x, x)
         alpha = self._alpha
         for net in range(4):
             if alpha[net] < 1e-6:                                       # renormalise: W = alpha V

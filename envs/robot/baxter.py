@@ -268,6 +268,9 @@ class BaxterConfig:
         counted as actuator torque). ``False`` leaves the motors to hold the whole arm.
     s1_effort_limit : float, default 50.0
         Effort limit (N·m) of ``left_s1`` (baxter_common v1.2.0); older URDFs say 100.
+    gravity_compensation_scale : float, default 1.0
+        Share of the links' gravity the built-in compensation cancels (body ``gravcomp``), in
+        [0, 2]: 0.95 models a 5 % error of the robot's own model (:mod:`envs.robot.actuation`).
     damping : float or sequence of 7 floats, default 0.7
         Joint viscous damping (N·m·s/rad), s0..w2; the URDF value.
     armature : float or sequence of 7 floats, default :data:`DEFAULT_ARMATURE`
@@ -281,6 +284,7 @@ class BaxterConfig:
     payload_mass: float = 0.94
     payload_radius: float = 0.03
     gravity_compensation: bool = True
+    gravity_compensation_scale: float = 1.0
     s1_effort_limit: float = 50.0
     damping: float | tuple[float, ...] = 0.7
     armature: float | tuple[float, ...] = DEFAULT_ARMATURE
@@ -292,6 +296,8 @@ class BaxterConfig:
         check_number("payload_mass", self.payload_mass, minimum=0.0, unit="kg", error=InvalidConfigError)
         check_number("payload_radius", self.payload_radius, unit="m", **positive)
         check_number("s1_effort_limit", self.s1_effort_limit, unit="N·m", **positive)
+        check_number("gravity_compensation_scale", self.gravity_compensation_scale, minimum=0.0, maximum=2.0,
+                     error=InvalidConfigError)
         check_number("timestep", self.timestep, unit="s", **positive)
         for name in ("damping", "armature", "frictionloss"):
             _per_joint(name, getattr(self, name))
@@ -397,7 +403,7 @@ def build_spec(config: BaxterConfig | None = None) -> mujoco.MjSpec:
         World frame = Baxter base frame = torso frame (m, rad).
     """
     cfg = BaxterConfig() if config is None else config
-    gravcomp = 1.0 if cfg.gravity_compensation else 0.0
+    gravcomp = float(cfg.gravity_compensation_scale) if cfg.gravity_compensation else 0.0
     damping = _per_joint("damping", cfg.damping)
     armature = _per_joint("armature", cfg.armature)
     frictionloss = _per_joint("frictionloss", cfg.frictionloss)
