@@ -78,3 +78,22 @@ def test_adaptive_poles_match_the_closed_form_without_delay():
     expected = np.roots([inertia, b + kd, kp + g, 2 * k1 * g])
     nonzero = poles[np.abs(poles) > 1e-9]
     np.testing.assert_allclose(np.sort_complex(nonzero), np.sort_complex(expected), rtol=1e-9)
+
+
+def test_designed_learning_rates_for_the_baxter_preset():
+    from envs.robot.actuation import BAXTER
+    from envs.robot.baxter import BaxterConfig
+    from envs.robot.controllers import NOISY_NETWORK_FORGETTING_S, actuation_arguments, baxter_designed_gains
+
+    design = baxter_designed_gains(**actuation_arguments(BAXTER))
+    scale = np.array(design.network.joint_scale)
+    assert scale.shape == (7,) and np.all((scale > 0) & (scale <= 1))
+    assert scale[1] == 1.0 and scale.min() < 0.1            # s1 carries the full adaptation, the wrist not
+    for name in ("M", "C"):                                 # noise-fed networks forget in 5 s
+        leak = design.network.gamma(name) * design.network.rho(name)
+        assert leak == pytest.approx(1 / NOISY_NETWORK_FORGETTING_S)
+    for name in ("G", "r"):
+        assert design.network.rho(name) == NetworkConfig().rho(name)
+    # the design takes no payload: a config with another payload gives the same gains and rates
+    other = baxter_designed_gains(**actuation_arguments(BAXTER), config=BaxterConfig(payload_mass=1.7))
+    assert other.gains == design.gains and other.network == design.network

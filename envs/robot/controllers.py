@@ -71,10 +71,13 @@ by ``Lambda_i``), the largest that keeps the joint's adaptive loop stable with i
 most :data:`LEARNING_PHASE_MARGIN_COST` below the target and its gain margin at the target. Under
 the "baxter" preset: ``Lambda`` = 0.064, 1, 0.042, 0.23, 0.030, 0.014, 0.027 (s0..w2).
 
-What keeps the M and C weights bounded under sensor noise: the sigma-modification of eq. (48)
-(``rho``), a leak ``Gamma rho`` that bounds each weight by ``|S| |u| |Lambda e_v| / rho``, and the
-small ``Lambda`` of the joints whose loops cannot carry more adaptation (measured: README,
-"Actuation").
+What keeps the M and C weights bounded under sensor noise: their inputs ``v_d_dot`` and ``v_d``
+carry the measured velocity's noise, as ``e_v`` does, so eq. (48)'s product has a non-zero mean
+(``E[v_d_dot e_v] ~ -2 k1 sigma_v^2``) and the weights drift; with the default ``rho = 1e-3`` (a
+500 s forgetting time) the drift built up over 60 s of the circle under the "baxter" preset (M and
+C norms 0.6 -> 2.5 and 0.4 -> 1.1, s1 leaving the band after ~45 s). The design gives M and C the
+forgetting time :data:`NOISY_NETWORK_FORGETTING_S` (``rho = 1 / (Gamma 5 s)``): the sigma-modification
+then bounds the drift (norms 0.14 and 0.12 after 60 s, errors steady; README, "Actuation").
 """
 
 from __future__ import annotations
@@ -402,6 +405,10 @@ def _designed(delay: float, lag: float, damping: tuple[float, ...], armature: tu
 
 #: Phase margin (deg) the learning may cost below the PD design's target (assumption: 5 deg).
 LEARNING_PHASE_MARGIN_COST = 5.0
+#: Forgetting time ``1 / (Gamma rho)`` (s) of the M and C networks under designed gains (assumption:
+#: about one period of the 4 s circle, long enough to keep what a period teaches, short enough that
+#: the drift the velocity noise drives through v_d_dot and v_d cannot build up over an episode).
+NOISY_NETWORK_FORGETTING_S = 5.0
 #: Spacing (s) of the circle samples at which the adaptation gain is evaluated.
 ADAPTATION_SAMPLE_INTERVAL = 0.02
 
@@ -450,7 +457,10 @@ def designed_learning_rates(gains: ControllerGains, design: GainDesign, inertia:
                                    phase_margin=targets.phase_margin - LEARNING_PHASE_MARGIN_COST,
                                    gain_margin=targets.gain_margin)
     scales = tuple(float(f"{x:.3g}") for x in scales)
-    return dataclasses.replace(config, joint_scale=scales), scales, adaptation
+    # M and C learn from v_d_dot and v_d, which carry the measured velocity's noise as e_v does:
+    # E[v_d_dot e_v] ~ -2 k1 sigma_v^2 != 0, a drift that rho = 1e-3 (500 s) lets accumulate
+    leak = {f"rho_{name.lower()}": 1.0 / (config.gamma(name) * NOISY_NETWORK_FORGETTING_S) for name in ("M", "C")}
+    return dataclasses.replace(config, joint_scale=scales, **leak), scales, adaptation
 
 
 def baxter_designed_gains(command_delay_s: float, state_delay_s: float, command_period_s: float | None,
