@@ -53,6 +53,8 @@ from dmp_pipeline.errors import InvalidInputError
 from dmp_pipeline.validation import check_number, check_per_joint
 
 N_JOINTS = 7
+#: Sensor-noise draws are made for this many control steps at a time.
+NOISE_BLOCK = 1024
 
 
 class ActuationError(InvalidInputError):
@@ -240,6 +242,11 @@ class ActuationModel:
         self._torque = np.zeros(n)
         self._step = 0
         self._rng = np.random.default_rng(0)
+        noisy = actuation.position_noise_std or actuation.velocity_noise_std
+        #: (2, 1) noise standard deviations (rad, rad/s), None without noise
+        self._noise_scale = (np.array([[actuation.position_noise_std], [actuation.velocity_noise_std]])
+                             if noisy else None)
+        self._noise: np.ndarray | None = None
 
     def reset(self, qpos: np.ndarray, qvel: np.ndarray, rng: np.random.Generator) -> None:
         """Start an episode at the state ``(qpos, qvel)`` (the sensors' history is that state,
@@ -251,6 +258,7 @@ class ActuationModel:
         self._states[:, 1] = qvel
         self._step = 0
         self._rng = rng
+        self._noise = None
 
     def command(self, action: np.ndarray) -> np.ndarray:
         """The torque (n,) the motors produce during this step for the agent's ``action`` (n,)."""
@@ -268,17 +276,23 @@ class ActuationModel:
         return self._torque
 
     def measure(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The observed ``(qpos, qvel)`` after this step's true state ``(qpos, qvel)`` (n,) each."""
+        """The observed ``(qpos, qvel)`` after this step's true state ``(qpos, qvel)`` (n,) each
+        (new arrays)."""
         depth = self._states.shape[0]
-        self._states[self._step % depth, 0] = qpos
-        self._states[self._step % depth, 1] = qvel
-        old = self._states[(self._step - self.state_delay) % depth]
-        measured_q, measured_v = old[0].copy(), old[1].copy()
-        a = self.actuation
-        if a.position_noise_std:
-            measured_q += self._rng.normal(0.0, a.position_noise_std, self.n)
-        if a.encoder_resolution_rad:
-            measured_q = np.round(measured_q / a.encoder_resolution_rad) * a.encoder_resolution_rad
-        if a.velocity_noise_std:
-            measured_v += self._rng.normal(0.0, a.velocity_noise_std, self.n)
+        states = self._states
+        states[self._step % depth, 0] = qpos
+        states[self._step % depth, 1] = qvel
+        measured = states[(self._step - self.state_delay) % depth].copy()         # (2, n)
+        if self._noise_scale is not None:
+            block = self._step % NOISE_BLOCK
+            if block == 0 or self._noise is None:
+                # standard normal draws for NOISE_BLOCK steps at once (the same stream as one
+                # draw per step: row-major order), scaled per row (position, velocity)
+                self._noise = self._rng.standard_normal((NOISE_BLOCK, 2, self.n))
+            measured += self._noise_scale * self._noise[block]
+        measured_q, measured_v = measured
+        resolution = self.actuation.encoder_resolution_rad
+        if resolution:
+            np.rint(measured_q * (1.0 / resolution), out=measured_q)
+            measured_q *= resolution
         return measured_q, measured_v
