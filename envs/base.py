@@ -30,6 +30,13 @@ own links is added by the simulator (as on the real robot) and never covers the
 payload or held objects. :class:`envs.wrappers.NormalizedTorque` rescales the
 action to [-1, 1] for RL agents.
 
+Actuation (constructor ``actuation=``, :mod:`envs.robot.actuation`): ``"ideal"`` (default) applies
+the action in the same 1 ms step and observes the exact state; ``"baxter"`` (or a dict of
+parameters) latches commands at a command rate, delays them, lags the torque, adds friction and a
+gravity-compensation error, and delays, quantises and adds noise to ``qpos`` / ``qvel``. The
+reference, time and task entries stay exact; :meth:`BaxterEnv.true_qpos` gives the simulated joint
+angles behind the observation.
+
 Reset options (``reset(options={...})``, a dict): ``reference`` (a ``Trajectory``, a dict or
 tuple of t, q, qd, qdd), ``payload_mass`` (kg, 0 to :data:`MAX_PAYLOAD_MASS`),
 ``initial_qpos`` ((7,) rad within the joint limits) and the task's own keys (``cup_pos`` for
