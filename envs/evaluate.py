@@ -60,6 +60,12 @@ class TrackingResult:
         (e.g. the ink trace) are kept out of JSON summaries.
     task_summary : str
         The task's one-phrase outcome (:meth:`envs.tasks.base.Task.describe`), ``-`` if none.
+    actuation : dict or None
+        The environment's actuation parameters (:class:`envs.robot.actuation.Actuation`), None if
+        it has none.
+    gains : dict or None
+        The adaptive controller's ``k1``, ``k2``, ``barrier`` (per joint) and learning factors
+        ``joint_scale``; None for another controller.
     """
 
     controller: str
@@ -73,6 +79,8 @@ class TrackingResult:
     task: dict[str, Any] = field(default_factory=dict)
     task_summary: str = "-"
     task_object: Any = field(default=None, repr=False)
+    actuation: dict[str, Any] | None = None
+    gains: dict[str, Any] | None = None
 
     def check(self, name: str, wanted: Any, demo_stats: Mapping[str, float] | None = None) -> Any:
         """The task's check ``name`` on this episode (:meth:`envs.tasks.base.Task.check`); an
@@ -104,7 +112,8 @@ class TrackingResult:
         log = self.log
         return {"controller": self.controller, "adaptive": self.adaptive, "env_id": self.env_id, "seed": self.seed,
                 "payload_mass": self.payload_mass, "duration": log.duration, "dt": log.dt, "n_steps": log.n_steps,
-                "unstable": log.unstable, **self.metrics.to_dict()}
+                "unstable": log.unstable, "actuation": self.actuation, "gains": self.gains,
+                **self.metrics.to_dict()}
 
     def to_dict(self) -> dict[str, Any]:
         """:meth:`summary`, :meth:`series` and ``task_info`` (the task's outcome) in one dict."""
@@ -194,9 +203,14 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
         summary = task.describe(outcome) if task is not None else "-"
         physics = getattr(unwrapped, "physics", None)
         payload = float(physics.payload_mass) if physics is not None else float("nan")
+        actuation = getattr(unwrapped, "actuation", None)
+        actuation = actuation.as_dict() if hasattr(actuation, "as_dict") else None
+        gains = ({"k1": ctrl.k1.tolist(), "k2": ctrl.k2.tolist(), "barrier": ctrl.barrier.tolist(),
+                  "joint_scale": np.broadcast_to(ctrl.joint_scale, (ctrl.n,)).tolist()}
+                 if isinstance(ctrl, AdaptiveNeuralController) else None)
     finally:
         env.close()
     metrics = tracking_metrics(log, envelope, transient=transient, band=band)
     return TrackingResult(controller=name, adaptive=adaptive, env_id=env_id, seed=seed, payload_mass=payload,
                           log=log, metrics=metrics, envelope=envelope, task=outcome, task_summary=summary,
-                          task_object=task)
+                          task_object=task, actuation=actuation, gains=gains)

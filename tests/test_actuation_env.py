@@ -97,3 +97,17 @@ def test_gymnasium_checker_passes_under_the_baxter_preset(env_id):
 def test_a_bad_actuation_is_refused_when_the_env_is_made():
     with pytest.raises(ActuationError, match="unknown actuation 'realistic'"):
         gym.make("BaxterTrack-v0", actuation="realistic")
+
+
+def test_tracking_results_say_which_actuation_and_gains_ran():
+    from envs.evaluate import evaluate_tracking
+    from envs.robot import baxter_gains
+
+    baxter = evaluate_tracking("BaxterTrack-v0", "rbfnn", duration=0.2,
+                               env_kwargs={"actuation": "baxter"}).summary()
+    assert baxter["actuation"]["name"] == "baxter" and baxter["actuation"]["command_rate_hz"] == 500.0
+    assert baxter["gains"]["k2"] != list(baxter_gains().k2)                  # designed, not the paper's
+    assert max(baxter["gains"]["joint_scale"]) == 1.0
+    ideal = evaluate_tracking("BaxterTrack-v0", "rbfnn", duration=0.2).summary()
+    assert ideal["actuation"]["name"] == "ideal" and ideal["gains"]["k2"] == list(baxter_gains().k2)
+    assert evaluate_tracking("BaxterTrack-v0", "computed-torque", duration=0.2).summary()["gains"] is None
