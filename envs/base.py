@@ -539,11 +539,18 @@ class BaxterEnv(gym.Env):
         """Every body's position (nbody, 3) m and orientation (nbody, 4) w x y z, for a 3-D replay."""
         return self.data.xpos.copy(), self.data.xquat.copy()
 
+    @property
+    def observes_true_state(self) -> bool:
+        """Whether the observation's ``qpos`` and ``qvel`` are the simulated state itself (no
+        sensor delay, quantisation or noise: the ideal actuation's state path)."""
+        return self._actuator is None or not self.actuation.alters_observation()
+
     def true_qpos(self) -> np.ndarray:
         """The arm's simulated joint angles (7,) rad, s0..w2: the observation's ``qpos`` without
         the actuation's sensor delay, quantisation and noise (a copy). Episode runners measure
-        tracking with it."""
-        return self.data.qpos[self._qpos_adr].copy()
+        tracking with it when :attr:`observes_true_state` is False."""
+        view = self._qpos_view
+        return view.copy() if view is not None else self.data.qpos[self._qpos_adr]
 
     def motor_saturated(self) -> np.ndarray:
         """Per joint (7,) bool: the simulated motor (command plus built-in gravity compensation)

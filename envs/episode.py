@@ -87,12 +87,10 @@ def run_episode(env: gym.Env, controller: Any, *, seed: int | None = None,
     record_sample = getattr(unwrapped, "record_sample", None)
     scene_sample = getattr(unwrapped, "scene_sample", None) if scene_stride else None
     motor_saturated = getattr(unwrapped, "motor_saturated", None)
-    # the tracking error is the simulated joint angles' (an environment with sensor delay or
-    # noise observes something else; without them the two are the same numbers)
-    true_qpos = getattr(unwrapped, "true_qpos", None)
-    if true_qpos is None or not callable(true_qpos):
-        def true_qpos() -> np.ndarray:
-            return obs["qpos"]
+    # the tracking error is the simulated joint angles': an environment whose sensors delay or
+    # add noise (observes_true_state False) observes something else; otherwise obs["qpos"] is them
+    sensed = not getattr(unwrapped, "observes_true_state", True)
+    true_qpos = unwrapped.true_qpos if sensed else None
 
     errors = np.full((n_steps + 1, n), np.nan)
     torques = np.full((n_steps, n), np.nan)
@@ -105,12 +103,12 @@ def run_episode(env: gym.Env, controller: Any, *, seed: int | None = None,
     start = time.perf_counter()
     with blas:
         for k in range(n_steps):
-            errors[k] = true_qpos() - obs["q_ref"]
+            errors[k] = (true_qpos() if sensed else obs["qpos"]) - obs["q_ref"]
             tau = controller.step(obs)
             torques[k] = tau
             if k % stride == 0:
                 rows["t"].append(k * dt)
-                rows["q"].append(np.array(true_qpos(), dtype=float))
+                rows["q"].append(np.array(true_qpos() if sensed else obs["qpos"], dtype=float))
                 rows["q_ref"].append(np.array(obs["q_ref"], dtype=float))
                 rows["tau"].append(np.array(tau, dtype=float))
                 if adaptive:
@@ -135,7 +133,7 @@ def run_episode(env: gym.Env, controller: Any, *, seed: int | None = None,
                 done = k + 1
                 break
     wall = time.perf_counter() - start
-    errors[done] = true_qpos() - obs["q_ref"]
+    errors[done] = (true_qpos() if sensed else obs["qpos"]) - obs["q_ref"]
     if progress is not None:
         progress(n_steps, n_steps)
     torques = torques[:done]

@@ -111,3 +111,26 @@ def test_tracking_results_say_which_actuation_and_gains_ran():
     ideal = evaluate_tracking("BaxterTrack-v0", "rbfnn", duration=0.2).summary()
     assert ideal["actuation"]["name"] == "ideal" and ideal["gains"]["k2"] == list(baxter_gains().k2)
     assert evaluate_tracking("BaxterTrack-v0", "computed-torque", duration=0.2).summary()["gains"] is None
+
+
+def test_the_design_uses_the_environments_own_damping():
+    from envs.robot import make_controller
+    from envs.robot.baxter import BaxterConfig
+    from envs.robot.controllers import actuation_arguments, baxter_designed_gains
+
+    preset = baxter_designed_gains(**actuation_arguments(BAXTER)).gains
+    same = make_controller("rbfnn", actuation=BAXTER, config=BaxterConfig(damping=BAXTER.viscous_friction))
+    np.testing.assert_array_equal(same.k2, preset.k2)
+    # gym.make(..., actuation="baxter", damping=2.0): the design follows the damping the env has
+    other = make_controller("rbfnn", actuation=BAXTER, config=BaxterConfig(damping=2.0))
+    assert not np.array_equal(other.k2, same.k2)
+
+
+def test_only_a_sensing_actuation_observes_something_else_than_the_state():
+    assert gym.make("BaxterTrack-v0", duration=1.0).unwrapped.observes_true_state
+    lagged = gym.make("BaxterTrack-v0", duration=1.0, actuation={"torque_lag_s": 0.005}).unwrapped
+    assert lagged.observes_true_state                       # a command path alone leaves the sensors exact
+    obs, _ = lagged.reset(seed=0)
+    obs, *_ = lagged.step(np.ones(7))
+    np.testing.assert_array_equal(obs["qpos"], lagged.true_qpos())
+    assert not gym.make("BaxterTrack-v0", duration=1.0, actuation="baxter").unwrapped.observes_true_state

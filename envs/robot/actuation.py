@@ -130,6 +130,11 @@ class Actuation:
                     or self.torque_lag_s or self.encoder_resolution_rad or self.position_noise_std
                     or self.velocity_noise_std)
 
+    def alters_observation(self) -> bool:
+        """True if the observed ``qpos`` / ``qvel`` differ from the state (delay, quantisation, noise)."""
+        return bool(self.state_delay_s or self.encoder_resolution_rad or self.position_noise_std
+                    or self.velocity_noise_std)
+
     def as_dict(self) -> dict[str, Any]:
         """The parameters as plain values (JSON-ready)."""
         return dataclasses.asdict(self)

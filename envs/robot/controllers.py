@@ -239,6 +239,9 @@ def _choose_gains(gains: str | ControllerGains, actuation: Any, dt: float,
                                      "torque_lag_s": 0.0, "control_dt": dt}
     else:
         arguments = actuation_arguments(actuation, dt)
+        if config is not None:
+            # the environment's own damping (its damping= argument wins over the preset's friction)
+            arguments["viscous_friction"] = None
     return baxter_designed_gains(**arguments, config=config)
 
 
