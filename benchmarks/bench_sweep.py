@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/bench_sweep.py            # circle_payload (3 controllers, 20 s circles), seeds 0-7
+    python benchmarks/bench_sweep.py            # circle_payload's ideal cases (3 controllers, 20 s), seeds 0-7
     python benchmarks/bench_sweep.py --quick    # the same with 4.5 s circles
 
 Measured (wall clock, s), in this order: Ray's start (``ray.init`` with 2
@@ -35,6 +35,30 @@ from cli.sweep import Plan, execute, make_sweep_dir, plan_sweep, start_ray  # no
 
 WORKERS = 2
 CASES = 8
+#: The benchmark's own scenario: circle_payload's three ideal-actuation cases (the workload the
+#: 1.6x target was set on). The bundled circle_payload also runs them under the baxter preset,
+#: whose designed gains each fresh worker process computes once (~12 s: see benchmarks/README.md),
+#: which would be counted here as Ray overhead.
+SCENARIO = """
+name = "bench_sweep_circle"
+task = "circle"
+seed = 0
+[[cases]]
+name = "rbfnn"
+controller = "rbfnn"
+payload = 0.94
+duration = 20.0
+[[cases]]
+name = "no-nn"
+controller = "no-nn"
+payload = 0.94
+duration = 20.0
+[[cases]]
+name = "computed-torque"
+controller = "computed-torque"
+payload = 0.94
+duration = 20.0
+"""
 
 
 def _timed_sweep(plan: Plan, root: Path, name: str, workers: int) -> tuple[float, list[dict]]:
@@ -59,10 +83,13 @@ def main() -> None:
     duration = 4.5 if args.quick else 20.0
     print(f"bench_sweep: python {platform.python_version()}, ray {package_version('ray')}, {os.cpu_count()} CPUs, "
           f"load average {os.getloadavg()[0]:.2f}")
-    plan = plan_sweep("circle_payload", {"seed": list(range(CASES))}, [f"cases.*.duration={duration}"])
-    print(f"{CASES} cases: circle_payload (rbfnn, no-nn, computed torque; {duration:g} s circles), seeds 0-7")
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
+        scenario = root / "bench_sweep_circle.toml"
+        scenario.write_text(SCENARIO)
+        plan = plan_sweep(scenario, {"seed": list(range(CASES))}, [f"cases.*.duration={duration}"])
+        print(f"{CASES} cases: circle_payload's ideal cases (rbfnn, no-nn, computed torque; {duration:g} s "
+              f"circles), seeds 0-7")
         start = time.perf_counter()
         ray, _, _ = start_ray(WORKERS, None)             # the sweep command's own local Ray
         ray.get([ray.remote(num_cpus=1)(lambda: None).remote() for _ in range(WORKERS)])
