@@ -252,6 +252,7 @@ class ActuationModel:
         self._noise_scale = (np.array([[actuation.position_noise_std], [actuation.velocity_noise_std]])
                              if noisy else None)
         self._noise: np.ndarray | None = None
+        self._noise_block = -1        # step // NOISE_BLOCK of the block in self._noise
 
     def reset(self, qpos: np.ndarray, qvel: np.ndarray, rng: np.random.Generator) -> None:
         """Start an episode at the state ``(qpos, qvel)`` (the sensors' history is that state,
@@ -264,6 +265,7 @@ class ActuationModel:
         self._step = 0
         self._rng = rng
         self._noise = None
+        self._noise_block = -1
 
     def command(self, action: np.ndarray) -> np.ndarray:
         """The torque (n,) the motors produce during this step for the agent's ``action`` (n,)."""
@@ -290,7 +292,9 @@ class ActuationModel:
         measured = states[(self._step - self.state_delay) % depth].copy()         # (2, n)
         if self._noise_scale is not None:
             block = self._step % NOISE_BLOCK
-            if block == 0 or self._noise is None:
+            if self._step // NOISE_BLOCK != self._noise_block:
+                # once per block of steps, however often the same step is measured
+                self._noise_block = self._step // NOISE_BLOCK
                 # standard normal draws for NOISE_BLOCK steps at once (the same stream as one
                 # draw per step: row-major order), scaled per row (position, velocity)
                 self._noise = self._rng.standard_normal((NOISE_BLOCK, 2, self.n))
