@@ -55,6 +55,7 @@ environment steps; MuJoCo's other warnings go to stderr as one line ``MuJoCo war
 from __future__ import annotations
 
 import copy
+import dataclasses
 import functools
 import math
 import os
@@ -189,9 +190,24 @@ class BaxterEnv(gym.Env):
         environments' behaviour before issue 13, bit for bit); ``"baxter"`` adds the command
         rate, delays, torque lag, friction, the gravity-compensation error and sensor
         quantisation and noise; a dict starts from a ``preset`` and overrides parameters.
+    render_quality : {"full", "fast"}, default "full"
+        See :meth:`render`.
+    payload_range : (float, float), optional
+        Payload mass (kg) drawn uniformly from this range at every reset (the env's generator:
+        the same seed, the same payload), unless ``reset`` gets ``payload_mass``. Default: the
+        task's fixed payload.
+    start_jitter : float, default 1e-3
+        The initial joint angles are the reference's first sample plus a uniform draw in
+        ``[-start_jitter, start_jitter]`` rad per joint (unless ``initial_qpos`` is given).
+    control_timestep : float, optional
+        Seconds per ``step`` (the agent's control period), a whole multiple of the 1 ms physics
+        step; the action is held in between. Default (None): the physics step, 1 kHz. The
+        episode has ``ceil(physics steps / multiple)`` steps (``spec.max_episode_steps`` for the
+        default reference) and ``metadata["render_fps"]`` is ``1 / control_timestep``.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 1000.0}
+    _spec: Any = None
     #: Whether the constructor's ``duration`` (if any) is the episode's length. False: it is
     #: the own reference's motion time (pour, draw), followed by holds and the settle time.
     duration_is_episode = False
@@ -200,12 +216,16 @@ class BaxterEnv(gym.Env):
                  gravity_compensation: bool = True, s1_effort_limit: float = 50.0,
                  damping: float | None = None, armature: float | None = None,
                  frictionloss: float | None = None, render_size: tuple[int, int] = (480, 640),
-                 actuation: str | Actuation | Mapping[str, Any] | None = "ideal") -> None:
+                 actuation: str | Actuation | Mapping[str, Any] | None = "ideal",
+                 render_quality: str = "full", control_timestep: float | None = None,
+                 payload_range: tuple[float, float] | None = None, start_jitter: float = 1e-3) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.task = task
         self.render_mode = render_mode
         self.render_size = render_size
+        #: Rendering quality (see :meth:`render`).
+        self.render_quality = self._check_render_quality(render_quality)
         #: The actuation model's parameters (:class:`envs.robot.actuation.Actuation`).
         self.actuation = resolve_actuation(actuation)
         if damping is None:
@@ -224,6 +244,14 @@ class BaxterEnv(gym.Env):
         self.model, self.data = self.physics.model, self.physics.data
         self.handles = self.physics.handles
         self.control_dt = float(self.model.opt.timestep)
+        self._n_substeps = _substeps(control_timestep, self.control_dt)
+        #: Task variation drawn from the env's generator at every reset (options override it).
+        self.payload_range = None if payload_range is None else _payload_range(payload_range)
+        self.start_jitter = check_number("start_jitter", start_jitter, minimum=0.0, maximum=0.1, unit="rad")
+        #: Seconds per ``step`` (an action is held for ``control_timestep / control_dt`` physics steps).
+        self.control_timestep = self._n_substeps * self.control_dt
+        # rendering one frame per step plays back in real time (gymnasium's RecordVideo)
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.control_timestep}
         # the per-step command and state paths; None (nothing to do) for every ideal part
         self._actuator = (ActuationModel(self.actuation, self.control_dt)
                           if self.actuation.steps_differ_from_ideal() else None)
@@ -280,6 +308,19 @@ class BaxterEnv(gym.Env):
         self._counts = numbers[adjacent_counts] if isinstance(adjacent_counts, slice) else numbers
         self._bind_task_hooks()
 
+    def adopt_data(self, data: mujoco.MjData) -> None:
+        """Run on ``data`` (a ``mujoco.MjData`` of this environment's model, e.g. the one inside
+        a ``dm_control.mujoco.Physics`` of it, :mod:`envs.suite`) from now on, instead of the
+        environment's own: the task is bound to it again and the episode must be reset."""
+        if not isinstance(data, mujoco.MjData) or data.qpos.shape != (self.model.nq,) \
+                or data.ctrl.shape != (self.model.nu,):
+            raise InvalidInputError("adopt_data needs a mujoco.MjData of this environment's model")
+        self.physics = BaxterPhysics(self.model, data)
+        self.data = data
+        self.task.bind(self.physics)
+        self.reference = None
+        self._bind_views()
+
     def __deepcopy__(self, memo: dict) -> BaxterEnv:
         """A deep copy whose views (:meth:`_bind_views`) are into its own copy of the data."""
         copied = type(self).__new__(type(self))
@@ -325,7 +366,7 @@ class BaxterEnv(gym.Env):
         if unknown:
             raise OptionError(f"unknown reset option(s) {', '.join(unknown)}; allowed: {', '.join(allowed)}")
         checked: dict[str, Any] = {"payload_mass": check_payload_mass(
-            options.get("payload_mass", self.task.default_payload_mass))}
+            options.get("payload_mass", self.task.default_payload_mass)), "_given": frozenset(options)}
         try:
             trajectory = JointReference.parse_option(options.get("reference", self._default_reference))
             checked["reference"] = JointReference.from_trajectory(
@@ -346,6 +387,7 @@ class BaxterEnv(gym.Env):
 
     def _apply_reset(self, seed: int | None, checked: dict[str, Any]) -> tuple[dict, dict]:
         super().reset(seed=seed)
+        self._sample_variation(checked)
         mujoco.mj_resetData(self.model, self.data)
         _MUJOCO_WARNINGS.messages.clear()
         self.physics.set_payload_mass(checked["payload_mass"])
@@ -353,7 +395,7 @@ class BaxterEnv(gym.Env):
         if "initial_qpos" in checked:
             qpos = checked["initial_qpos"]
         else:
-            qpos = self.reference.q[0] + self.np_random.uniform(-1e-3, 1e-3, 7)
+            qpos = self.reference.q[0] + self.np_random.uniform(-self.start_jitter, self.start_jitter, 7)
             qpos = np.clip(qpos, self.handles.joint_limits[:, 0], self.handles.joint_limits[:, 1])
         self.data.qpos[self._qpos_adr] = qpos
         self.data.qvel[self._dof_adr] = 0.0
@@ -361,6 +403,7 @@ class BaxterEnv(gym.Env):
         self._n_steps = self.reference.n_steps
         self.task.initialize_episode(self.physics, self.np_random,
                                      {k: checked[k] for k in self.task.option_keys if k in checked})
+        self.task.begin_episode(self.reference, self.control_dt)
         mujoco.mj_forward(self.model, self.data)
         if self._actuator is not None:
             # the sensors' noise has its own stream, spawned from the episode's seed sequence (the
@@ -373,7 +416,22 @@ class BaxterEnv(gym.Env):
         self.unstable_ = None
         self._counts_at_reset = self._counts.tobytes()
         self._bind_task_hooks()
-        return self._observation(), self.task.info(self.physics)
+        # the per-step keys too (their values on the initial state), so that an autoreset's info
+        # has the keys of a step's (Gymnasium's vector envs stack them)
+        _, _, info = self.step_outcome()
+        return self._observation(), {**info, **self.task.info(self.physics)}
+
+    def _sample_variation(self, checked: dict[str, Any]) -> None:
+        """Draw this episode's task variation from ``self.np_random`` into ``checked``: the payload
+        from ``payload_range``, then the task's own (:meth:`Task.sample_options`), each only where
+        ``reset`` got no option for it. Nothing is drawn without a range, so the episodes of a
+        seed stay what they were."""
+        given = checked.pop("_given", frozenset())
+        if self.payload_range is not None and "payload_mass" not in given:
+            checked["payload_mass"] = float(self.np_random.uniform(*self.payload_range))
+        sampled = {k: v for k, v in self.task.sample_options(self.np_random).items() if k not in given}
+        if sampled:
+            checked.update(self.task.check_options(sampled))
 
     def _bind_task_hooks(self) -> None:
         """Which of the task's per-step hooks ``step`` must call: those the task overrides (on
@@ -392,19 +450,36 @@ class BaxterEnv(gym.Env):
                                   else self._tool_view.copy)
 
     def step(self, action: np.ndarray) -> tuple[dict, float, bool, bool, dict]:
-        """Apply ``action`` (7,) joint torques in N·m for one physics step (``control_dt`` s).
+        """Apply ``action`` (7,) joint torques in N·m for one control step: ``control_timestep`` s,
+        the action held over its physics steps of ``control_dt`` s (fewer at the episode's end).
 
-        Returns Gymnasium's ``(observation, reward, terminated, truncated, info)``. Raises
-        :class:`ActionError` for another shape than (7,), NaN or inf, or anything that is not
-        numbers; clips finite values beyond ±1e9 N·m to the effort limits (see the module
-        docstring). The same actions from the same reset give the same trajectory, bit for bit.
+        Returns Gymnasium's ``(observation, reward, terminated, truncated, info)``; ``info`` holds
+        the task's reward terms and ``is_success`` at every step (scalars, the same keys every
+        step) and the task's summary at the episode's end. Raises :class:`ActionError` for
+        another shape than (7,), NaN or inf, or anything that is not numbers; clips finite values
+        beyond ±1e9 N·m to the effort limits (see the module docstring). The same actions from
+        the same reset give the same trajectory, bit for bit.
 
-        Speed: BaxterTrack-v0's step costs ~1.65 bare ``mj_step`` of its model (~12 us against
-        ~7 us, ``benchmarks/bench_envs.py``), most of the rest being the observation's seven new
-        arrays (~0.25 us each after a step); each NumPy call here costs ~0.2-0.4 us.
+        Speed: a plain task's (no reward) step costs ~1.65 bare ``mj_step`` of its model (~12 us
+        against ~7 us, ``benchmarks/bench_envs.py``), most of the rest being the observation's
+        seven new arrays (~0.25 us each after a step); each NumPy call here costs ~0.2-0.4 us.
         """
         if self.reference is None:
             raise RuntimeError("call reset() before step()")
+        substeps = self._n_substeps
+        if substeps > 1:
+            substeps = max(min(substeps, self._n_steps - self._step), 1)
+        self._advance(self.check_action(action), substeps)
+        reward, terminated, info = self.step_outcome()
+        truncated = self._step >= self._n_steps
+        if truncated or terminated:
+            info = {**info, **self.task.info(self.physics)}
+        return self._observation(), reward, terminated, truncated, info
+
+    def check_action(self, action: object) -> np.ndarray:
+        """``action`` as the (7,) float64 torque (N·m) a step applies: :class:`ActionError` for
+        another shape than (7,), NaN or inf, or anything that is not numbers; finite values
+        beyond ±1e9 N·m clipped to the effort limits (see the module docstring)."""
         torque = action if type(action) is _NDARRAY and action.dtype is _FLOAT64 else _as_action(action)
         # the usual action in two C calls: 7 numbers (a list of 7 floats: another shape gives
         # another length, nested lists or a float, on which hypot raises TypeError) whose 2-norm
@@ -416,36 +491,49 @@ class BaxterEnv(gym.Env):
             usual = _hypot(*values) < _USUAL_NORM and len(values) == 7
         except TypeError:
             usual = False
-        if not usual:
-            torque = self._unusual_action(torque)
-        # ---- the motor command: ``torque`` (7,) N·m reaches data.ctrl here, and only here ----
-        if self._actuator is not None:
-            torque = self._actuator.command(torque)       # command rate, delay, torque lag
-        ctrl = self._ctrl_buffer
-        if ctrl is not None:
-            ctrl[:] = torque
-        else:
-            self.data.ctrl[self._act_ids] = torque
-        mujoco.mj_step(self.model, self.data)    # the only mj_step of a step (see _called_from_env_step)
-        step = self._step = self._step + 1
+        return torque if usual else self._unusual_action(torque)
+
+    def physics_step(self, torque: np.ndarray) -> None:
+        """One physics step (``control_dt`` s) with ``torque`` ((7,) N·m, as :meth:`check_action`
+        returns it) through the actuation and the task's per-step hook, without observation or
+        reward: for runners that step physics themselves (:mod:`envs.suite`'s dm_control
+        physics). ``step`` is this, ``control_timestep / control_dt`` times, plus the rest."""
+        if self.reference is None:
+            raise RuntimeError("call reset() before physics_step()")
+        self._advance(torque, 1)
+
+    def _advance(self, torque: np.ndarray, substeps: int) -> None:
+        """``substeps`` physics steps holding the checked ``torque`` (7,) N·m."""
+        actuator, ctrl = self._actuator, self._ctrl_buffer
+        for _ in range(substeps):
+            # ---- the motor command: ``torque`` (7,) N·m reaches data.ctrl here, and only here ----
+            command = torque if actuator is None else actuator.command(torque)   # rate, delay, lag
+            if ctrl is not None:
+                ctrl[:] = command
+            else:
+                self.data.ctrl[self._act_ids] = command
+            mujoco.mj_step(self.model, self.data)    # the only mj_step of a step (see _called_from_env_step)
+            self._step += 1
+            if self._task_after_step:
+                self.task.after_step(self.physics, self._step * self.control_dt)
+
+    def step_outcome(self) -> tuple[float, bool, dict]:
+        """``(reward, terminated, info)`` of the control step just taken (without the end-of-episode
+        summary): the task's reward and terms, ``is_success``, MuJoCo's instability."""
         if self._plain_task:
             # the base Task's hooks do nothing (reward 0 without terms, never terminated)
             reward, info, terminated = 0.0, {}, False
         else:
             task, physics = self.task, self.physics
-            if self._task_after_step:
-                task.after_step(physics, step * self.control_dt)
-            reward, info = task.reward(physics)
+            reward, terms = task.reward(physics)
+            info = {**terms, "is_success": bool(task.success(physics))}
             terminated = task.terminated(physics)
         # MuJoCo found NaN, inf or huge positions, velocities or accelerations (and reset the
         # state by itself) if its instability counters differ from those at reset
         if self._counts.tobytes() != self._counts_at_reset and self._instability_count() != self._unstable_count:
             terminated = True
             info = {**info, "unstable": self._note_instability()}
-        truncated = step >= self._n_steps
-        if truncated or terminated:
-            info = {**info, **self.task.info(self.physics)}
-        return self._observation(), reward, terminated, truncated, info
+        return reward, terminated, info
 
     def _unusual_action(self, torque: np.ndarray) -> np.ndarray:
         """``torque`` (float64 array) checked one rule at a time: :class:`ActionError` for another
@@ -474,6 +562,10 @@ class BaxterEnv(gym.Env):
         self.unstable_ = (f"the simulation became unstable at t = {self.time:.3f} s (MuJoCo: {detail}); "
                           f"no result of this episode is valid")
         return self.unstable_
+
+    def observation(self) -> dict[str, np.ndarray]:
+        """The observation now (as ``step`` returns it; see the module docstring)."""
+        return self._observation()
 
     def _observation(self) -> dict[str, np.ndarray]:
         """The observation (see the module docstring): new float64 arrays, owned by the caller."""
@@ -527,8 +619,36 @@ class BaxterEnv(gym.Env):
 
     @property
     def episode_steps(self) -> int:
-        """Control steps of this episode (the reference plus the task's settle time); 0 before reset."""
+        """Physics steps (``control_dt`` each) of this episode (the reference plus the task's
+        settle time); 0 before reset. ``step`` calls: :attr:`max_episode_steps`."""
         return int(self._n_steps)
+
+    @property
+    def max_episode_steps(self) -> int:
+        """``step`` calls in this episode (after reset) or, before the first reset, in an episode
+        of the default reference: ``ceil(physics steps / (control_timestep / control_dt))``."""
+        n_steps = self._n_steps or self._default_episode_steps()
+        return -(-int(n_steps) // self._n_substeps)
+
+    def _default_episode_steps(self) -> int:
+        """Physics steps of an episode of the default reference (its duration plus the settle time)."""
+        duration = float(self._default_reference.duration) + float(self.task.settle_time)
+        return int(round(duration / self.control_dt))
+
+    @property
+    def spec(self) -> Any:
+        """Gymnasium's :class:`~gymnasium.envs.registration.EnvSpec` of this environment (set by
+        ``gym.make``) with ``max_episode_steps`` filled in: the ``step`` calls of an episode of
+        the default reference at this ``control_timestep`` (the environment truncates by
+        itself; ``gym.make(env.spec)`` adds a ``TimeLimit`` at the same step)."""
+        spec = self._spec
+        if spec is None or spec.max_episode_steps is not None:
+            return spec
+        return dataclasses.replace(spec, max_episode_steps=-(-self._default_episode_steps() // self._n_substeps))
+
+    @spec.setter
+    def spec(self, value: Any) -> None:
+        self._spec = value
 
     # ------------------------------------------------------------------ measurements (episode runners)
     def record_sample(self) -> dict[str, np.ndarray]:
@@ -562,29 +682,99 @@ class BaxterEnv(gym.Env):
         return self.task.outcome(self.physics, log)
 
     # ------------------------------------------------------------------ rendering
+    @staticmethod
+    def _check_render_quality(value: object) -> str:
+        """``value`` if it is a valid ``render_quality`` ("full" or "fast"), else
+        :class:`InvalidInputError` (a ``ValueError``) in one line."""
+        if not isinstance(value, str) or value not in ("full", "fast"):
+            raise InvalidInputError(f"render_quality must be 'full' or 'fast', got {value!r}")
+        return value
+
     def render(self) -> np.ndarray | None:
+        """The scene from the task's camera: a new (height, width, 3) uint8 RGB frame of
+        ``render_size`` pixels, or None unless ``render_mode="rgb_array"``.
+
+        ``render_quality`` (read when the renderer is made, at the first call and the first
+        after :meth:`close`; a bad value raises :class:`InvalidInputError` there):
+
+        * ``"full"`` (the default): three lights casting shadows (4096² shadow maps), 4x
+          multisampling, a 1280x960 offscreen buffer: ~120-145 ms a frame at 84x84 and
+          ~150-160 ms at 480x640 on a CPU renderer (EGL on llvmpipe, 2 cores;
+          ``benchmarks/bench_envs.py --render``), ~0.35-0.6 s for the first.
+        * ``"fast"``: no shadows (and no shadow map), no reflections, no skybox, no
+          multisampling (aliased edges) and an offscreen buffer of ``render_size`` (which may
+          then exceed 1280x960): ~1.6-1.9 ms a frame at 84x84 and ~4-5 ms at 480x640 on the same
+          renderer, ~40-60 ms for the first. Same camera, scene and colours.
+
+        Neither changes the physics: the fast renderer's OpenGL context is made while the
+        model's visual settings ``vis.quality.shadowsize``, ``vis.quality.offsamples`` and
+        ``vis.global_.offwidth`` / ``offheight`` are lowered, and they are restored right after,
+        so the model stays as it was. Raises :class:`RenderError` without an OpenGL context.
+        """
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
+            fast = self._check_render_quality(self.render_quality) == "fast"
             height, width = self.render_size
+            vis = self.model.vis
+            saved = (vis.global_.offwidth, vis.global_.offheight, vis.quality.shadowsize, vis.quality.offsamples)
             with warnings.catch_warnings(record=True) as said:     # GLFW's complaints become the reason
                 warnings.simplefilter("always")
                 try:
+                    if fast:                # the buffer of the frame's size, no shadow map, no multisampling
+                        vis.global_.offwidth, vis.global_.offheight = width, height
+                        vis.quality.shadowsize, vis.quality.offsamples = 0, 0
                     self._renderer = mujoco.Renderer(self.model, height=height, width=width)
                 except Exception as exc:                           # mujoco.FatalError, RuntimeError
                     raise RenderError(_render_hint(exc, [str(w.message) for w in said])) from None
+                finally:
+                    (vis.global_.offwidth, vis.global_.offheight, vis.quality.shadowsize,
+                     vis.quality.offsamples) = saved
+            if fast:
+                flags = self._renderer.scene.flags
+                for flag in (mujoco.mjtRndFlag.mjRND_SHADOW, mujoco.mjtRndFlag.mjRND_REFLECTION,
+                             mujoco.mjtRndFlag.mjRND_SKYBOX):
+                    flags[flag] = 0
         self._renderer.update_scene(self.data, camera=self.task.camera)
         self.task.decorate_scene(self._renderer.scene)
         return self._renderer.render().copy()
 
     def close(self) -> None:
+        """Free the renderer and its OpenGL context (if any); ``render()`` makes a new one."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
 
 
 #: The code of the one function whose ``mj_step`` call may warn of an instability for ``info``.
-_ENV_STEP_CODE = BaxterEnv.step.__code__
+_ENV_STEP_CODE = BaxterEnv._advance.__code__
+
+
+def _payload_range(value: object) -> tuple[float, float]:
+    """``payload_range`` as (low, high) kg within [0, :data:`MAX_PAYLOAD_MASS`], or
+    :class:`InvalidInputError`."""
+    try:
+        low, high = value  # type: ignore[misc]
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"payload_range must be (low, high) in kg, got {value!r}") from None
+    low = check_payload_mass(low, "payload_range low", InvalidInputError)
+    high = check_payload_mass(high, "payload_range high", InvalidInputError)
+    if low > high:
+        raise InvalidInputError(f"payload_range low ({low:g} kg) must not exceed high ({high:g} kg)")
+    return low, high
+
+
+def _substeps(control_timestep: object, physics_dt: float) -> int:
+    """Physics steps per control step for ``control_timestep`` (s; None: 1), or
+    :class:`InvalidInputError` for a value that is not a positive whole multiple of ``physics_dt``."""
+    if control_timestep is None:
+        return 1
+    seconds = check_number("control_timestep", control_timestep, minimum=0.0, strict_minimum=True, unit="s")
+    multiple = round(seconds / physics_dt)
+    if multiple < 1 or abs(multiple * physics_dt - seconds) > 1e-9 * max(seconds, 1.0):
+        raise InvalidInputError(f"control_timestep must be a whole multiple of the physics step "
+                                f"{physics_dt:g} s, got {seconds:g} s")
+    return int(multiple)
 
 
 def _as_action(action: object) -> np.ndarray:

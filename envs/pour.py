@@ -23,8 +23,10 @@ class BaxterPourEnv(BaxterEnv):
     7     poured   -     share of the spheres in the cup, [0, 1]
     ===== ======== ===== ============================================================
 
-    The reward is the poured share at each step (one term, ``poured``); ``info`` at reset
-    and at the episode's end holds ``poured``, ``spilled``, ``remaining`` (shares summing to
+    The reward (:class:`envs.tasks.pour.PourTask`: poured, over the cup, tilted, minus spilled;
+    weights and an optional termination on spill as keyword arguments) and its terms are in
+    ``info`` at every step with ``is_success`` (90 % poured); ``info`` at reset
+    and at the episode's end also holds ``poured``, ``spilled``, ``remaining`` (shares summing to
     1), ``n_spheres`` and ``cup_pos``. Payload default 0 kg (the 0.08 kg container and the
     water are bodies of their own, not gravity-compensated). An episode lasts the
     reference's duration plus ``settle_time``; the default reference is the nominal pour
@@ -48,6 +50,12 @@ class BaxterPourEnv(BaxterEnv):
 
     def __init__(self, *, n_spheres: int = DEFAULT_N_SPHERES, duration: float = POUR_DURATION,
                  settle_time: float = 1.5, cup_pos: tuple[float, float, float] = DEMONSTRATED_CUP,
-                 camera: str = "overview", **kwargs) -> None:
+                 camera: str = "overview", poured_weight: float = 1.0, over_cup_weight: float = 0.1,
+                 tilt_weight: float = 0.1, spill_weight: float = 1.0, spill_termination: float | None = None,
+                 success_poured: float = 0.9, cup_range: float | None = None, **kwargs) -> None:
         super().__init__(PourTask(n_spheres, duration=duration, settle_time=settle_time, cup_pos=cup_pos,
-                                  camera=camera), **kwargs)
+                                  camera=camera, poured_weight=poured_weight, over_cup_weight=over_cup_weight,
+                                  tilt_weight=tilt_weight, spill_weight=spill_weight,
+                                  spill_termination=spill_termination, success_poured=success_poured,
+                                  cup_range=cup_range),
+                         **kwargs)

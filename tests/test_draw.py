@@ -68,14 +68,14 @@ class Recorder(gym.Wrapper):
         self.tasks.append(obs["task"].copy())
         self.times.append(float(obs["time"][0]))
         self.rewards.append(reward)
-        self.terms.append((info["coverage"], info["stray"]))
+        self.terms.append((info["coverage"], info["stray"], info["contact"], info["press"]))
         return obs, reward, terminated, truncated, info
 
 
 def run(env: BaxterDrawEnv, reference, **options) -> tuple[dict, Recorder]:
     recorder = Recorder(env)
     info, _ = replay(recorder, reference, options=options)
-    return info, recorder
+    return {**info, "ink": env.unwrapped.task.ink}, recorder   # the trace: an accessor, not in info
 
 
 # ----------------------------------------------------------------------------- fixtures
@@ -99,7 +99,9 @@ def reproduction(env, demos) -> dict:
     rollout = model.rollout()
     reference = task_to_joint_reference(env.model, rollout)
     info, recorder = run(env, reference)
-    return {"rollout": rollout, "reference": reference, "info": info, "recorder": recorder}
+    ink_seconds = 0.001 * float(np.sum(np.array(recorder.tasks)[:, 3] == 1.0))
+    return {"rollout": rollout, "reference": reference, "info": info, "recorder": recorder,
+            "ink_seconds": ink_seconds}
 
 
 @pytest.fixture(scope="module")
@@ -139,6 +141,11 @@ def test_reward_terms_sum_to_the_reward(reproduction):
     # the coverage terms of an episode add up to the final coverage (weight 1)
     assert terms[:, 0].sum() == pytest.approx(reproduction["info"]["ink_coverage"], abs=1e-9)
     assert np.all(terms[:, 0] >= 0) and np.all(terms[:, 1] <= 0)
+    assert np.all(terms[:, 2] >= 0) and np.all(terms[:, 3] <= 0)
+    # contact: at most contact_weight (0.1) per second; a drawing on the paper earns most of it
+    seconds = len(terms) * 0.001
+    assert 0.5 * 0.1 * reproduction["ink_seconds"] < terms[:, 2].sum() <= 0.1 * seconds + 1e-9
+    assert terms[:, 3].sum() == 0.0                       # never pressed beyond the tip's travel
 
 
 # ----------------------------------------------------------------------------- the environment
@@ -189,7 +196,7 @@ def test_reset_is_deterministic(env):
 def test_ink_is_empty_at_reset(env, reproduction):
     assert len(reproduction["info"]["ink"]) > 0  # an episode has drawn before
     _, info = env.reset(seed=0)
-    assert info["ink"].shape == (0, 2)
+    assert "ink" not in info and info["ink_points"] == 0       # fixed shapes only (vector envs)
     assert np.isnan(info["ink_error"]) and np.isnan(info["target_error"])
     assert info["ink_coverage"] == 0.0 and info["ink_length"] == 0.0 and info["ink_strokes"] == 0
     assert env.unwrapped.task.ink.shape == (0, 2)
@@ -223,7 +230,9 @@ def test_default_reference_draws_the_target(ideal_episode):
     assert info["ink_coverage"] > 0.99
     assert 0.0 < info["max_depth"] < 3e-3
     assert info["ink_length"] == pytest.approx(draw_task.TARGET_LENGTH, rel=0.03)
-    assert np.sum(recorder.rewards) == pytest.approx(info["ink_coverage"], abs=1e-9)  # no stray ink
+    terms = np.array(recorder.terms)
+    assert terms[:, 0].sum() == pytest.approx(info["ink_coverage"], abs=1e-9)
+    assert terms[:, 1].sum() == 0.0 and terms[:, 3].sum() == 0.0        # no stray ink, no press
 
 
 def test_check_env(env):

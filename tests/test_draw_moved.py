@@ -235,8 +235,9 @@ def test_an_ideal_drawing_of_the_moved_target_is_measured_against_it(env):
     np.testing.assert_allclose(path[-1, :2], MOVED.end, atol=1e-12)
     info, _ = replay(env, task_to_joint_reference(env.unwrapped.model, (t, path)), options=MOVED_OPTIONS)
     assert info["ink_strokes"] == 1 and info["ink_coverage"] > 0.95
-    assert info["ink_error"] < 5e-4 and info["ink_error"] == curve_error(info["ink"], MOVED)
-    assert curve_error(info["ink"]) > 0.02                  # far from the default curve
+    ink = env.unwrapped.task.ink
+    assert info["ink_error"] < 5e-4 and info["ink_error"] == curve_error(ink, MOVED)
+    assert curve_error(ink) > 0.02                          # far from the default curve
 
 
 # ----------------------------------------------------------------------------- the retarget

@@ -23,6 +23,7 @@ import envs
 import envs.base as env_base
 from envs.base import ActionError, BaxterEnv
 from envs.reference import JointReference
+from envs.tasks.base import Task
 from envs.tasks.track import TrackTask
 
 ENV_KWARGS = {"BaxterTrack-v0": {"duration": 0.2}, "BaxterPour-v0": {"n_spheres": 4}, "BaxterDraw-v0": {}}
@@ -30,6 +31,18 @@ ENV_KWARGS = {"BaxterTrack-v0": {"duration": 0.2}, "BaxterPour-v0": {"n_spheres"
 
 def make(env_id: str = "BaxterTrack-v0", **kwargs) -> BaxterEnv:
     return gym.make(f"envs:{env_id}", **{**ENV_KWARGS[env_id], **kwargs}).unwrapped
+
+
+class _PlainTrack(TrackTask):
+    """The circle with the base Task's reward hooks (none): the env's plain-task fast path."""
+
+    reward = Task.reward
+    success = Task.success
+
+
+def make_plain(duration: float = 0.1) -> BaxterEnv:
+    """A BaxterEnv on :class:`_PlainTrack` (reward 0, info {})."""
+    return BaxterEnv(_PlainTrack(duration))
 
 
 def _actions(effort: np.ndarray) -> list:
@@ -81,7 +94,7 @@ def test_a_fixed_torque_sequence_is_bare_mujoco_bit_for_bit(env_id):
 
 
 def test_the_base_task_observation_entries_are_new_writable_arrays_sharing_nothing():
-    env = make()
+    env = make_plain()
     assert env._plain_task                                          # the fast path is under test
     previous, _ = env.reset(seed=0)
     reference_q = env.reference.q.copy()
@@ -232,6 +245,9 @@ class _HookedTask(TrackTask):
         self.calls.append(("reward", None))
         return 2.5, {"r": 2.5}
 
+    def success(self, physics):
+        return False
+
     def terminated(self, physics):
         self.calls.append(("terminated", None))
         return len(self.calls) >= 12
@@ -248,21 +264,21 @@ def test_a_task_s_own_hooks_are_called_every_step_in_order():
     task.calls.clear()
     obs, reward, terminated, _, info = env.step(np.zeros(7))
     assert task.calls == [("after_step", env.control_dt), ("reward", None), ("terminated", None)]
-    assert reward == 2.5 and info == {"r": 2.5} and not terminated
+    assert reward == 2.5 and info == {"r": 2.5, "is_success": False} and not terminated
     for _ in range(3):
         *_, terminated, _, _ = env.step(np.zeros(7))
     assert terminated and task.calls[-2] == ("reward", None)
 
 
 def test_hooks_set_on_the_task_instance_count_from_the_next_reset():
-    env = make()
+    env = make_plain()
     env.reset(seed=0)
     assert env.step(np.zeros(7))[1] == 0.0
     env.task.reward = lambda physics: (1.0, {"x": 1.0})
     env.task.observation = lambda physics: np.full(3, 7.0)
     env.reset(seed=0)
     obs, reward, _, _, info = env.step(np.zeros(7))
-    assert reward == 1.0 and info == {"x": 1.0} and np.all(obs["task"] == 7.0)
+    assert reward == 1.0 and info == {"x": 1.0, "is_success": False} and np.all(obs["task"] == 7.0)
 
 
 def test_a_deep_copy_steps_its_own_data_like_the_original():

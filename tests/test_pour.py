@@ -216,7 +216,7 @@ def test_retarget_goal_turns_the_final_pose_about_the_s0_axis(small_env):
     assert np.linalg.norm(cups[0]) == pytest.approx(np.linalg.norm(cups[1]), abs=1e-3)
 
 
-def test_shares_partition_the_spheres_and_the_reward_is_the_poured_share(small_env):
+def test_shares_partition_the_spheres_and_the_reward_is_made_of_its_terms(small_env):
     """The nominal pour with the cup out of the way: everything ends spilled, nothing poured."""
     obs, info = small_env.reset(seed=0, options={"cup_pos": FAR_CUP})
     controller = ReplayController(small_env.physics)
@@ -224,10 +224,16 @@ def test_shares_partition_the_spheres_and_the_reward_is_the_poured_share(small_e
     while True:
         obs, reward, terminated, truncated, info = small_env.step(controller.step(obs))
         step += 1
-        assert reward == obs["task"][7]
+        assert info["poured"] == obs["task"][7]
+        # the default weights 1, 0.1, 0.1 and 1 (envs.tasks.pour.PourTask)
+        expected = (info["poured"] + 0.1 * info["over_cup"] + 0.1 * info["over_cup"] * info["tilted"]
+                    - info["spilled"]) / 1.2
+        assert reward == pytest.approx(expected, abs=1e-12) and -1 / 1.2 <= reward <= 1.0
+        assert all(0.0 <= info[key] <= 1.0 for key in ("poured", "spilled", "over_cup", "tilted"))
         if terminated or truncated:
             break
-        assert set(info) == {"poured"} and sum(info.values()) == reward   # the terms sum to the reward
+        assert set(info) == {"poured", "spilled", "over_cup", "tilted", "is_success"}
+        assert info["is_success"] is False
         if step % 250 == 0:
             assert sum(small_env.task.shares(small_env.physics)) == pytest.approx(1.0)
     assert info["poured"] + info["spilled"] + info["remaining"] == pytest.approx(1.0)

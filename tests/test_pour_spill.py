@@ -199,12 +199,14 @@ def test_a_missed_pour_stays_on_the_table_at_rest(pour_env):
     spread = np.linalg.norm(positions[:, :2] - np.asarray(FAR_CUP[:2]), axis=1)
     assert info["spill_max_distance"] == pytest.approx(spread.max())
     assert info["spill_mean_distance"] == pytest.approx(spread.mean())
-    assert reward == obs["task"][7] == info["poured"] == 0.0   # observation and reward as before
+    assert obs["task"][7] == info["poured"] == 0.0            # observation as before
+    assert reward == pytest.approx(-1 / 1.2 + 0.1 * info["over_cup"] * (1 + info["tilted"]) / 1.2)
 
 
 def test_the_nominal_pour_still_fills_the_cup(pour_env):
     obs, reward, info = run_episode(pour_env)
-    assert info["poured"] == 1.0 and reward == obs["task"][7] == 1.0
+    assert info["poured"] == obs["task"][7] == 1.0 and info["is_success"]
+    assert reward >= 1 / 1.2                                   # poured, nothing spilled
     assert all(info[key] == 0.0 for key in SPILL_KEYS)
     np.testing.assert_allclose(info["cup_pos"], DEMONSTRATED_CUP)
 
@@ -216,7 +218,8 @@ def test_info_has_the_same_keys_at_reset_and_after_a_spill(pour_env):
     assert_spill_info_consistent(info, pour_env.task.n_spheres)
     n = pour_env.task.n_spheres
     place_spheres(pour_env, dropped_grid(n, 0.0), np.zeros((n, 3)))
-    assert set(pour_env.task.info(pour_env.physics)) == set(info)
+    # reset's info: the summary and the per-step reward terms (so an autoreset has a step's keys)
+    assert set(pour_env.task.info(pour_env.physics)) | {"over_cup", "tilted", "is_success"} == set(info)
 
 
 def test_spill_places_partition_the_spilled_spheres():

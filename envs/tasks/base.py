@@ -179,6 +179,12 @@ class Task:
         """
         return dict(options)
 
+    def sample_options(self, rng: np.random.Generator) -> dict[str, Any]:
+        """This episode's task variation, drawn from ``rng`` (the env's generator, after seeding):
+        values of the task's own reset options (:attr:`option_keys`), which ``reset`` then
+        validates; options given to ``reset`` win. Default: nothing (no draw from ``rng``)."""
+        return {}
+
     def initialize_episode(self, physics: BaxterPhysics, rng: np.random.Generator,
                            options: dict[str, Any]) -> None:
         """Set the task's initial state (after the arm's state is set, before ``mj_forward``);
@@ -198,9 +204,21 @@ class Task:
     def after_step(self, physics: BaxterPhysics, time: float) -> None:
         """Called after every physics step (e.g. to record an ink trace)."""
 
+    def begin_episode(self, reference: Any, control_dt: float) -> None:
+        """Told by the environment at every reset, after :meth:`initialize_episode`: the episode's
+        joint reference (:class:`envs.reference.JointReference`, sampled every ``control_dt`` s
+        from ``data.time = 0``), for rewards that need it (e.g. the tracking error)."""
+        self.reference = reference
+        self.control_dt = float(control_dt)
+
     def reward(self, physics: BaxterPhysics) -> tuple[float, dict[str, float]]:
-        """``(reward, terms)``: the terms sum to the reward."""
+        """``(reward, terms)`` after a control step: the reward and every term it is made of
+        (scalars, the same keys at every step, in ``info``). Default: 0 and no terms."""
         return 0.0, {}
+
+    def success(self, physics: BaxterPhysics) -> bool:
+        """``info["is_success"]`` after a control step: whether the task is achieved now."""
+        return False
 
     def terminated(self, physics: BaxterPhysics) -> bool:
         """Whether the episode ended in a terminal state."""

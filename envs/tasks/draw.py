@@ -32,9 +32,13 @@ Contact model (a tolerance band, no paper collision): the pen does not collide w
 (``contype = conaffinity = 0``); it *touches* the paper when its tip is over the sheet and at
 most :data:`INK_TOLERANCE` (2 mm) above the paper surface. Below the surface the tip is taken
 as pressing on the paper (a pen with a spring-loaded tip; the depth is not resisted but is
-reported as ``info["max_depth"]``). A few mm of tracking error therefore neither lifts the pen
-nor pushes the arm into the table: the gripper stays about 0.10 m above the table. References
-press the tip :data:`PRESS_DEPTH` (1 mm) below the surface, as a person presses a pen.
+reported as ``info["max_depth"]``) down to the tip's travel, :data:`PEN_TRAVEL` (5 mm, an
+assumption); a tip deeper than that would have been stopped by the sheet, so it lays no ink
+and the ``press`` reward term penalises the depth (the sheet still does not collide: an agent
+can drive the pen through it, it just gains nothing and loses reward). A few mm of tracking
+error therefore neither lifts the pen nor pushes the arm into the table: the gripper stays
+about 0.10 m above the table. References press the tip :data:`PRESS_DEPTH` (1 mm) below the
+surface, as a person presses a pen.
 
 Ink: while touching, the tip's (x, y) is appended to the trace whenever it is at least
 :data:`INK_SPACING` (0.5 mm) from the last ink point or starts a new stroke (pen down), so
@@ -65,19 +69,30 @@ index name      unit   meaning
 3     touching  -      1.0 while the tip touches the paper, else 0.0
 ===== ========= ====== ==================================================
 
-Reward (terms sum to the reward, returned per step in ``info``):
+Reward (terms sum to the reward, returned per step in ``info``, accumulated over the physics
+steps of a control step; dm_control's ``tolerance`` for the shaped terms):
 
 * ``coverage = coverage_weight * (target samples newly covered this step) / 1000``: the
   episode's sum is ``coverage_weight`` times the final coverage;
 * ``stray = -stray_weight * (new ink points farther than 3 mm from the target) *
-  INK_SPACING``: minus ``stray_weight`` per metre of ink off the curve.
+  INK_SPACING``: minus ``stray_weight`` per metre of ink off the curve;
+* ``contact = contact_weight * sum(dt * on_paper * near_target)`` (per second of drawing):
+  ``on_paper`` is 1 while the tip's height is in the inking window and falls to 0.1 20 mm
+  outside it, ``near_target`` is 1 within 3 mm of the target curve and 0.1 at 23 mm;
+* ``press = -press_weight * sum(dt * (1 - within_travel))``: 0 down to the tip's travel,
+  -press_weight per second 10 mm deeper (pressing through the sheet).
 
-End-of-episode ``info`` (also at reset, empty): ``ink`` ((n, 2) m), ``ink_error`` (m, NaN
+``info["is_success"]``: at least ``success_coverage`` (0.9) of the target covered with at
+most 10 % of the ink points off it.
+
+End-of-episode ``info`` (also at reset, empty; every value a scalar or a fixed shape, so
+Gymnasium's vector environments can stack it): ``ink_points`` (n), ``ink_error`` (m, NaN
 without ink), ``target_error`` (m, NaN without ink), ``ink_coverage`` ([0, 1]),
 ``ink_length`` (m, sum of the distances between successive ink points of a stroke),
 ``ink_strokes`` (pen-downs), ``max_depth`` (m, deepest tip position below the paper
 surface while over the paper, 0 if never below), and the episode's target ``target_start``
-((2,) m) and ``target_heading_deg`` (deg). Every measure is against the episode's curve.
+((2,) m) and ``target_heading_deg`` (deg). Every measure is against the episode's curve. The
+trace itself, (n, 2) m, is ``env.unwrapped.task.ink`` and in :meth:`DrawTask.outcome`.
 
 The default reference draws the ideal curve: 0.2 s at rest at the start, 6 s along the curve
 with a minimum-jerk progress in y, 0.3 s at rest at the end, with the gripper pointing down;
@@ -90,6 +105,7 @@ construction): pass a ``reference`` that draws the moved curve (:func:`ideal_ref
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -103,11 +119,13 @@ from scipy.spatial import cKDTree
 from dmp_pipeline import Trajectory
 from dmp_pipeline.control import EpisodeLog
 from dmp_pipeline.dmp import minimum_jerk
+from dmp_pipeline.errors import InvalidInputError
 from dmp_pipeline.validation import check_choice, check_duration, check_number, check_vector
 
 from ..base import OptionError
 from ..robot import GRIPPER_DOWN, TOOL_OFFSET, BaxterPhysics
 from .base import TABLE_TOP_Z, ReferenceCache, Task, TaskCheck, add_table
+from .rewards import Tolerance, check_weight
 from .track import joint_reference_from_path
 
 # ----------------------------------------------------------------------------- geometry (m)
@@ -143,6 +161,9 @@ INK_SPACING = 0.0005
 COVERAGE_TOLERANCE = 0.003
 #: How far below the paper surface references put the tip (a pressed pen).
 PRESS_DEPTH = 0.001
+#: Travel of the pen's spring-loaded tip (m; assumption): a tip deeper than this below the paper
+#: surface would be stopped by the sheet, so it lays no ink there and the reward penalises it.
+PEN_TRAVEL = 0.005
 
 # ----------------------------------------------------------------------------- timing (s)
 DRAW_DURATION = 6.0
@@ -516,8 +537,9 @@ def on_paper(xy: np.ndarray) -> np.ndarray:
 
 
 def is_touching(tip: np.ndarray) -> bool:
-    """Whether a pen tip at ``tip`` (3,) m touches the paper (over the sheet, <= 2 mm above)."""
-    return bool(tip[2] - PAPER_Z <= INK_TOLERANCE
+    """Whether a pen tip at ``tip`` (3,) m touches the paper: over the sheet, at most
+    :data:`INK_TOLERANCE` above its surface and at most :data:`PEN_TRAVEL` below it."""
+    return bool(-PEN_TRAVEL <= tip[2] - PAPER_Z <= INK_TOLERANCE
                 and abs(tip[0] - PAPER_CENTRE[0]) <= PAPER_SIZE[0] / 2
                 and abs(tip[1] - PAPER_CENTRE[1]) <= PAPER_SIZE[1] / 2)
 
@@ -683,10 +705,36 @@ class DrawTask(Task):
     settle_time = 0.2
 
     def __init__(self, duration: float = DRAW_DURATION, *, coverage_weight: float = 1.0,
-                 stray_weight: float = 5.0, camera: str = "overview") -> None:
+                 stray_weight: float = 5.0, contact_weight: float = 0.1, press_weight: float = 1.0,
+                 success_coverage: float = 0.9, target_offset_range: float | None = None,
+                 camera: str = "overview") -> None:
         self.duration = check_duration("duration", duration)
-        self.coverage_weight = check_number("coverage_weight", coverage_weight, minimum=0.0)
-        self.stray_weight = check_number("stray_weight", stray_weight, minimum=0.0)
+        self.coverage_weight = check_weight("coverage_weight", coverage_weight)
+        self.stray_weight = check_weight("stray_weight", stray_weight)
+        self.contact_weight = check_weight("contact_weight", contact_weight)
+        self.press_weight = check_weight("press_weight", press_weight)
+        self.success_coverage = check_number("success_coverage", success_coverage, minimum=0.0,
+                                             strict_minimum=True, maximum=1.0)
+        #: dm_control tolerance terms: the tip's height within the inking window (m), 0.1 at
+        #: 20 mm outside it; its distance (m) from the target curve within the coverage
+        #: tolerance, 0.1 at 20 mm beyond; the depth below the paper (m) within the tip's travel,
+        #: 0.1 at 10 mm deeper (the press penalty is 1 minus that)
+        self._on_paper = Tolerance((PAPER_Z - PEN_TRAVEL, PAPER_Z + INK_TOLERANCE), 0.02, "gaussian", 0.1)
+        self._near_target = Tolerance((0.0, COVERAGE_TOLERANCE), 0.02, "gaussian", 0.1)
+        self._within_travel = Tolerance((-math.inf, PEN_TRAVEL), 0.01, "gaussian", 0.1)
+        self.target_offset_range = None
+        if target_offset_range is not None:
+            half = check_number("target_offset_range", target_offset_range, minimum=0.0, unit="m")
+            start = np.asarray(DEFAULT_PLACEMENT.start, dtype=float)
+            for dx in (-half, half):                # every curve of the square must lie on the paper
+                for dy in (-half, half):
+                    try:
+                        validate_target_placement(start + [dx, dy], DEFAULT_PLACEMENT.heading_deg)
+                    except OptionError:
+                        raise InvalidInputError(f"target_offset_range {half:g} m: the target curve started "
+                                                f"{half:g} m from its default start would leave the paper"
+                                                ) from None
+            self.target_offset_range = half
         self.camera = check_choice("camera", camera, ("overview", "paper"))
         self._tip_id = -1
         self._target_mocap = -1
@@ -722,6 +770,14 @@ class DrawTask(Task):
         """The episode's target curve (set at reset)."""
         return self._geometry.placement
 
+    def sample_options(self, rng: np.random.Generator) -> dict[str, Any]:
+        """With ``target_offset_range``: the curve's start uniform in the square of that half
+        width (m) around its default start (heading unchanged); otherwise nothing."""
+        if self.target_offset_range is None:
+            return {}
+        offset = rng.uniform(-self.target_offset_range, self.target_offset_range, 2)
+        return {"target_start": tuple(np.asarray(DEFAULT_PLACEMENT.start, dtype=float) + offset)}
+
     def check_options(self, options: Mapping[str, Any]) -> dict[str, Any]:
         if not options:
             return {}
@@ -743,7 +799,12 @@ class DrawTask(Task):
         self._covered = np.zeros(N_TARGET_SAMPLES, dtype=bool)
         self._new_covered = 0
         self._new_stray = 0
+        self._stray_points = 0
+        self._contact_sum = 0.0          # sum over physics steps of dt on_paper near_target (s)
+        self._press_sum = 0.0            # sum over physics steps of dt (1 - within_travel) (s)
         self._max_depth = 0.0
+        self._step_dt = 0.001
+        self._last_time = 0.0
 
     @property
     def ink(self) -> np.ndarray:
@@ -751,12 +812,25 @@ class DrawTask(Task):
         return np.array(self._ink).reshape(-1, 2)
 
     def after_step(self, physics: BaxterPhysics, time: float) -> None:
+        """Ink (see the module docstring) and the reward's accumulators, every physics step:
+        new coverage and stray ink since the last :meth:`reward`, and the time integrals of the
+        contact and press terms."""
         tip = physics.data.site_xpos[self._tip_id]
-        touching = is_touching(tip)
-        self._new_covered = 0
-        self._new_stray = 0
+        dt, self._last_time = time - self._last_time, time
+        height = float(tip[2])
+        over_sheet = (abs(tip[0] - PAPER_CENTRE[0]) <= PAPER_SIZE[0] / 2
+                      and abs(tip[1] - PAPER_CENTRE[1]) <= PAPER_SIZE[1] / 2)
+        depth = PAPER_Z - height
+        if over_sheet:
+            self._max_depth = max(self._max_depth, depth)
+            if depth > PEN_TRAVEL:
+                self._press_sum += dt * (1.0 - self._within_travel(depth))
+            on_paper = self._on_paper(height)
+            if on_paper > 0.01:
+                distance = float(self._geometry.samples_tree.query(tip[:2])[0])
+                self._contact_sum += dt * on_paper * self._near_target(distance)
+        touching = over_sheet and -PEN_TRAVEL <= -depth <= INK_TOLERANCE
         if touching:
-            self._max_depth = max(self._max_depth, float(PAPER_Z - tip[2]))
             point = tip[:2].copy()
             new_stroke = not self._was_touching
             if new_stroke or np.sum((point - self._ink[-1]) ** 2) >= INK_SPACING ** 2:
@@ -765,10 +839,11 @@ class DrawTask(Task):
                 near = self._geometry.samples_tree.query_ball_point(point, COVERAGE_TOLERANCE)
                 if near:
                     fresh = ~self._covered[near]
-                    self._new_covered = int(fresh.sum())
+                    self._new_covered += int(fresh.sum())
                     self._covered[near] = True
                 else:
-                    self._new_stray = 1
+                    self._new_stray += 1
+                    self._stray_points += 1
         self._was_touching = touching
 
     # -- observation, reward, info -------------------------------------------------------------
@@ -782,9 +857,21 @@ class DrawTask(Task):
         return np.array([tip[0], tip[1], tip[2], 1.0 if is_touching(tip) else 0.0])
 
     def reward(self, physics: BaxterPhysics) -> tuple[float, dict[str, float]]:
+        """The terms since the last call (they sum to the reward; module docstring), and they
+        restart: ``coverage``, ``stray``, ``contact``, ``press``."""
         terms = {"coverage": self.coverage_weight * self._new_covered / N_TARGET_SAMPLES,
-                 "stray": -self.stray_weight * INK_SPACING if self._new_stray else 0.0}
+                 "stray": -self.stray_weight * INK_SPACING * self._new_stray,
+                 "contact": self.contact_weight * self._contact_sum,
+                 "press": -self.press_weight * self._press_sum}
+        self._new_covered = self._new_stray = 0
+        self._contact_sum = self._press_sum = 0.0
         return float(sum(terms.values())), terms
+
+    def success(self, physics: BaxterPhysics) -> bool:
+        """At least ``success_coverage`` of the target covered, with at most 10 % of the ink
+        points farther than the coverage tolerance from it."""
+        return bool(self._covered.mean() >= self.success_coverage
+                    and self._stray_points <= 0.1 * max(len(self._ink), 1))
 
     def info(self, physics: BaxterPhysics) -> dict[str, Any]:
         ink = self.ink
@@ -792,7 +879,8 @@ class DrawTask(Task):
         steps = np.linalg.norm(np.diff(ink, axis=0), axis=1) if len(ink) > 1 else np.zeros(0)
         length = float(steps[~starts[1:]].sum()) if steps.size else 0.0
         target = self.target
-        return {"ink": ink, "ink_error": curve_error(ink, target), "target_error": target_error(ink, target),
+        return {"ink_points": len(ink), "ink_error": curve_error(ink, target),
+                "target_error": target_error(ink, target),
                 "ink_coverage": float(self._covered.mean()), "ink_length": length,
                 "ink_strokes": int(starts.sum()), "max_depth": self._max_depth,
                 "target_start": np.array(target.start), "target_heading_deg": target.heading_deg}
@@ -804,7 +892,7 @@ class DrawTask(Task):
     def outcome(self, physics: BaxterPhysics, log: EpisodeLog) -> dict[str, Any]:
         """:meth:`info` plus ``drawn_jerk`` (mean squared jerk of the tool's x-y path, m^2/s^6;
         NaN for fewer than 11 samples) and ``ink_length_share`` (ink length / the curve's)."""
-        out = self.info(physics)
+        out = {"ink": self.ink, **self.info(physics)}
         tool = log.extras.get("tool_pos")
         out["drawn_jerk"] = (mean_squared_jerk(log.t, tool[:, :2]) if tool is not None and len(log.t) > 10
                              else float("nan"))

@@ -122,7 +122,7 @@ from numpy.typing import ArrayLike
 from dmp_pipeline import Trajectory
 from dmp_pipeline.dmp import minimum_jerk_blend
 from dmp_pipeline.errors import InvalidInputError
-from dmp_pipeline.validation import check_choice, check_duration, check_int, check_vector
+from dmp_pipeline.validation import check_choice, check_duration, check_int, check_number, check_vector
 
 from ..base import OptionError
 from ..robot import (
@@ -138,6 +138,7 @@ from ..robot import (
 )
 from ..robot.baxter import ARM_JOINTS, LEFT_ARM_MOUNT_RPY, LEFT_ARM_MOUNT_XYZ
 from .base import FLOOR_Z, TABLE_CENTRE, TABLE_HALF, TABLE_TOP_Z, Task, TaskCheck, add_table, read_only
+from .rewards import Tolerance, check_weight
 
 # ----------------------------------------------------------------------------- geometry (m, kg)
 #: Container inner half sizes: along the gripper axis (hand z), between the fingers (hand y).
@@ -726,6 +727,23 @@ class PourTask(Task):
         :data:`DEMONSTRATED_CUP`.
     camera : {"overview", "pour"}
         Camera of ``render()``: the arm and the table, or a close-up of the cup and container.
+    poured_weight, over_cup_weight, tilt_weight, spill_weight : float
+        Reward weights (default 1, 0.1, 0.1, 1). After every step the reward is
+        ``(w_p poured + w_o over_cup + w_t over_cup tilted - w_s spilled) / (w_p + w_o + w_t)``,
+        in [-w_s / (w_p + w_o + w_t), 1]: ``poured`` and ``spilled`` are shares of the spheres,
+        ``over_cup`` is 1 while the container's centre is within the cup's inner half width
+        (0.055 m) of the cup's axis and falls to 0.1 at 0.10 m beyond, ``tilted`` is 1 past
+        horizontal and falls to 0.1 upright (dm_control's ``tolerance``, gaussian); every term
+        is in ``info`` at every step.
+    spill_termination : float or None
+        End the episode (terminated) once at least this share has spilled; None (default): never.
+    success_poured : float
+        ``info["is_success"]`` while at least this share is in the cup (default 0.9, the
+        scenarios' check).
+    cup_range : float, optional
+        Task variation: at every reset the cup stands uniformly in the square of this half
+        width (m) around ``cup_pos`` (the whole square on the table), unless ``reset`` gets
+        ``cup_pos``. The default reference still pours where it was demonstrated.
     """
 
     name = "pour"
@@ -735,7 +753,28 @@ class PourTask(Task):
 
     def __init__(self, n_spheres: int = DEFAULT_N_SPHERES, *, duration: float = POUR_DURATION,
                  settle_time: float = 1.5, cup_pos: tuple[float, float, float] = DEMONSTRATED_CUP,
-                 camera: str = "overview") -> None:
+                 camera: str = "overview", poured_weight: float = 1.0, over_cup_weight: float = 0.1,
+                 tilt_weight: float = 0.1, spill_weight: float = 1.0, spill_termination: float | None = None,
+                 success_poured: float = 0.9, cup_range: float | None = None) -> None:
+        self.weights = {"poured": check_weight("poured_weight", poured_weight),
+                        "over_cup": check_weight("over_cup_weight", over_cup_weight),
+                        "tilt": check_weight("tilt_weight", tilt_weight),
+                        "spill": check_weight("spill_weight", spill_weight)}
+        self._weight_sum = self.weights["poured"] + self.weights["over_cup"] + self.weights["tilt"]
+        if self._weight_sum <= 0:
+            raise InvalidInputError("poured_weight, over_cup_weight and tilt_weight must not all be 0")
+        self.spill_termination = (None if spill_termination is None else
+                                  check_number("spill_termination", spill_termination, minimum=0.0,
+                                               strict_minimum=True, maximum=1.0))
+        self.success_poured = check_number("success_poured", success_poured, minimum=0.0, strict_minimum=True,
+                                           maximum=1.0)
+        #: Reward terms (:mod:`envs.tasks.rewards`): the container's centre within the cup's inner
+        #: half width of its axis (m), falling to 0.1 at 0.10 m beyond; the container past
+        #: horizontal (rad), falling to 0.1 at upright.
+        self._over_cup = Tolerance((0.0, CUP_INNER_HALF), 0.10, "gaussian", 0.1)
+        self._tilted = Tolerance((math.pi / 2, math.pi), math.pi / 2, "gaussian", 0.1)
+        self._spilled = 0.0
+        self._poured_now = 0.0
         self.n_spheres = check_int("n_spheres", n_spheres, minimum=1, maximum=MAX_SPHERES)
         self.duration = check_duration("duration", duration)
         self.settle_time = check_duration("settle_time", settle_time, zero_ok=True)
@@ -747,6 +786,27 @@ class PourTask(Task):
         self._lattice = container_lattice(self.n_spheres)
         self._cup_box = np.array([CUP_INNER_HALF, CUP_INNER_HALF, (CUP_INNER_HEIGHT + SPHERE_RADIUS) / 2])
         self._set_cup(self.default_cup)
+        self.cup_range = None
+        if cup_range is not None:
+            half = check_number("cup_range", cup_range, minimum=0.0, unit="m")
+            for dx in (-half, half):               # every cup of the square must stand on the table
+                for dy in (-half, half):
+                    try:
+                        validate_cup_pos(self.default_cup + np.array([dx, dy, 0.0]))
+                    except OptionError as exc:
+                        where = ", ".join(f"{v:.3f}" for v in self.default_cup)
+                        reason = str(exc).split(": ", 1)[-1]
+                        raise InvalidInputError(f"cup_range {half:g} m around the cup at ({where}) m: a corner "
+                                                f"of that square is off the table: {reason}") from None
+            self.cup_range = half
+
+    def sample_options(self, rng: np.random.Generator) -> dict[str, Any]:
+        """With ``cup_range``: a cup uniform in the square of that half width (m) around the
+        default cup (x then y from ``rng``); otherwise nothing."""
+        if self.cup_range is None:
+            return {}
+        offset = rng.uniform(-self.cup_range, self.cup_range, 2)
+        return {"cup_pos": self.default_cup + np.array([offset[0], offset[1], 0.0])}
 
     def _set_cup(self, cup: np.ndarray) -> None:
         self.cup_pos = np.array(cup, dtype=float)
@@ -899,8 +959,27 @@ class PourTask(Task):
         return obs
 
     def reward(self, physics: BaxterPhysics) -> tuple[float, dict[str, float]]:
-        poured = self._poured(physics)
-        return poured, {"poured": poured}
+        """The reward of the class docstring and its terms: ``poured``, ``spilled`` (shares),
+        ``over_cup`` and ``tilted`` (tolerance terms in [0, 1])."""
+        poured, spilled, _ = self.shares(physics)
+        self._spilled = spilled
+        data = physics.data
+        offset = data.xpos[self._container_id, :2] - self._cup_centre[:2]
+        over_cup = self._over_cup(math.hypot(float(offset[0]), float(offset[1])))
+        tilted = self._tilted(self.tilt(physics))
+        w = self.weights
+        reward = (w["poured"] * poured + w["over_cup"] * over_cup + w["tilt"] * over_cup * tilted
+                  - w["spill"] * spilled) / self._weight_sum
+        self._poured_now = poured
+        return reward, {"poured": poured, "spilled": spilled, "over_cup": over_cup, "tilted": tilted}
+
+    def success(self, physics: BaxterPhysics) -> bool:
+        """At least ``success_poured`` of the spheres in the cup (after :meth:`reward`)."""
+        return self._poured_now >= self.success_poured
+
+    def terminated(self, physics: BaxterPhysics) -> bool:
+        """With ``spill_termination`` set: at least that share spilled (after :meth:`reward`)."""
+        return self.spill_termination is not None and self._spilled >= self.spill_termination
 
     def info(self, physics: BaxterPhysics) -> dict[str, Any]:
         """The shares (:meth:`shares`), where the spill went (:meth:`spill`), ``n_spheres`` and

@@ -7,21 +7,38 @@ kinematics solved every 10 ms (warm-started along the path) and interpolated by 
 cubic spline, which also gives the reference velocity and acceleration.
 
 Task observation: the tool point position (3,) in m, base frame.
-Reward: 0 (an evaluation task: metrics come from the tracking error, see
-:func:`dmp_pipeline.control.evaluate_tracking`).
+
+Reward (dm_control's convention, :mod:`envs.tasks.rewards`; in [0, 1], after every step):
+
+* ``tracking`` = mean over the 7 joints of ``tolerance(|e_i|, bounds=(0, 0), margin=band,
+  sigmoid="gaussian", value_at_margin=0.1)``, e = theta - theta_ref (rad) at the step's time:
+  1 on the reference, 0.1 at the band's edge (``band`` = 0.04 rad, the paper's delta_inf);
+* ``small_control`` = mean over the joints of ``tolerance(|tau_i| / effort_i, bounds=(0, 0),
+  margin=1, sigmoid="quadratic", value_at_margin=0)``: 1 without torque, 0 at the limits
+  (the commanded torque, before the robot's own gravity compensation);
+* reward = ``tracking * ((1 - control_weight) + control_weight * small_control)``, as
+  dm_control's ``cartpole`` weighs ``(4 + small_control) / 5`` (``control_weight`` 0.2).
+
+``info`` at every step: the two terms, ``max_error`` (rad, the largest |e_i|) and
+``is_success`` (every joint within the band). The paper's evaluation metrics do not use the
+reward (:func:`dmp_pipeline.control.tracking_metrics`).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
 from scipy.interpolate import CubicSpline
 
 from dmp_pipeline import Trajectory
+from dmp_pipeline.errors import InvalidInputError
 from dmp_pipeline.validation import check_duration
 
 from ..robot import GRIPPER_DOWN, BaxterPhysics, solve_path
 from .base import ReferenceCache, Task
+from .rewards import Tolerance, check_weight
 
 CIRCLE_PERIOD = 4.0        # s
 CIRCLE_DURATION = 20.0     # s
@@ -64,14 +81,59 @@ def circle_reference(model: mujoco.MjModel, duration: float = CIRCLE_DURATION) -
     return _circle_references(model, float(duration))
 
 
+def _reader(array: np.ndarray, index: object) -> Callable[[], np.ndarray]:
+    """A function giving ``array[index]`` now: a view where ``index`` is a run of adjacent entries."""
+    index = np.asarray(index)
+    if np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+        view = array[index[0]:index[0] + len(index)]
+        return lambda: view
+    return lambda: array[index]
+
+
 class TrackTask(Task):
     """Section V-A: track the IK image of the circle with an unknown 0.94 kg payload."""
 
     name = "track"
     default_payload_mass = 0.94
 
-    def __init__(self, duration: float = CIRCLE_DURATION) -> None:
+    def __init__(self, duration: float = CIRCLE_DURATION, *, band: float = 0.04,
+                 control_weight: float = 0.2) -> None:
         self.duration = check_duration("duration", duration)
+        self.band = check_duration("band", band)
+        self.control_weight = check_weight("control_weight", control_weight)
+        if self.control_weight > 1:
+            raise InvalidInputError(f"control_weight must be in [0, 1], got {control_weight!r}")
+        self._tracking = Tolerance((0.0, 0.0), self.band, "gaussian", 0.1)
+        self._small_control = Tolerance((0.0, 0.0), 1.0, "quadratic", 0.0)
 
     def default_reference(self, physics: BaxterPhysics) -> Trajectory:
         return circle_reference(physics.model, self.duration)
+
+    def bind(self, physics: BaxterPhysics) -> None:
+        handles, data = physics.handles, physics.data
+        # the arm's joint angles (7,) rad and commands (7,) N·m: views where adjacent (the usual case)
+        self._qpos = _reader(data.qpos, handles.qpos_adr)
+        self._ctrl = _reader(data.ctrl, handles.actuator_ids)
+        self._inverse_effort = 1.0 / np.asarray(handles.effort_limits, dtype=float)
+
+    def _terms(self, physics: BaxterPhysics) -> tuple[list[float], list[float]]:
+        """e_i (rad) at the step's time and tau_i / effort_i, 7 floats each (signed: the terms
+        are symmetric)."""
+        reference = self.reference
+        step = min(int(round(physics.data.time / self.control_dt)), reference.n_steps)
+        errors = (self._qpos() - reference.q[step]).tolist()
+        efforts = (self._ctrl() * self._inverse_effort).tolist()
+        return errors, efforts
+
+    def reward(self, physics: BaxterPhysics) -> tuple[float, dict[str, float]]:
+        errors, efforts = self._terms(physics)
+        tracking = self._tracking.mean(errors)
+        small_control = self._small_control.mean(efforts)
+        weight = self.control_weight
+        reward = tracking * ((1.0 - weight) + weight * small_control)
+        self._max_error = max(max(errors), -min(errors))
+        return reward, {"tracking": tracking, "small_control": small_control, "max_error": self._max_error}
+
+    def success(self, physics: BaxterPhysics) -> bool:
+        """Every joint within the band now (after :meth:`reward` of the same step)."""
+        return self._max_error < self.band
