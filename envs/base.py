@@ -199,6 +199,20 @@ class BaxterEnv(gym.Env):
     start_jitter : float, default 1e-3
         The initial joint angles are the reference's first sample plus a uniform draw in
         ``[-start_jitter, start_jitter]`` rad per joint (unless ``initial_qpos`` is given).
+    action_mode : {"torque", "residual", "reference"}, default "torque"
+        ``"torque"``: the action is the joint torques (N·m). ``"residual"``: the paper's adaptive
+        neural controller (:func:`envs.robot.make_controller` ``"rbfnn"``, gains for this
+        actuation, weights from zero at every reset) runs every physics step inside the env on
+        the observed state and the reference, and the action (N·m, the same box) is added to its
+        torque (the sum clipped to the effort limits): an agent improves the demonstrated skill
+        instead of learning torques from scratch. ``"reference"``: the same controller tracks
+        the reference shifted by the action, joint offsets in rad within ``±reference_range``
+        (the observation keeps the task's own reference).
+    reference_range : float, default 0.1
+        Largest reference offset (rad) of ``action_mode="reference"``.
+    residual_fraction : float, default 1.0
+        ``action_mode="residual"``: the action box is this fraction of the effort limits (e.g.
+        0.1 for an agent whose exploration should not overpower the controller).
     control_timestep : float, optional
         Seconds per ``step`` (the agent's control period), a whole multiple of the 1 ms physics
         step; the action is held in between. Default (None): the physics step, 1 kHz. The
@@ -218,7 +232,9 @@ class BaxterEnv(gym.Env):
                  frictionloss: float | None = None, render_size: tuple[int, int] = (480, 640),
                  actuation: str | Actuation | Mapping[str, Any] | None = "ideal",
                  render_quality: str = "full", control_timestep: float | None = None,
-                 payload_range: tuple[float, float] | None = None, start_jitter: float = 1e-3) -> None:
+                 payload_range: tuple[float, float] | None = None, start_jitter: float = 1e-3,
+                 action_mode: str = "torque", reference_range: float = 0.1,
+                 residual_fraction: float = 1.0) -> None:
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.task = task
@@ -258,6 +274,28 @@ class BaxterEnv(gym.Env):
         task.bind(self.physics)
         effort = self.handles.effort_limits.astype(float)
         self.action_space = spaces.Box(-effort, effort, dtype=np.float64)
+        #: What an action is (see the class docstring): "torque", "residual" or "reference".
+        self.action_mode = _check_action_mode(action_mode)
+        #: The adaptive neural controller that runs every physics step in the "residual" and
+        #: "reference" modes (None in "torque"); gains for this env's actuation ("auto").
+        self.controller = None
+        self._apply = self._advance
+        if self.action_mode != "torque":
+            from .robot.controllers import make_controller  # (heavy: only for these modes)
+
+            self.controller = make_controller("rbfnn", dt=self.control_dt, torque_limits=effort,
+                                              config=self.config, actuation=self.actuation)
+            self._apply = self._advance_with_controller
+        if self.action_mode == "residual":
+            self.residual_fraction = check_number("residual_fraction", residual_fraction, minimum=0.0,
+                                                  strict_minimum=True, maximum=1.0)
+            self.action_space = spaces.Box(-effort * self.residual_fraction, effort * self.residual_fraction,
+                                           dtype=np.float64)
+        if self.action_mode == "reference":
+            self.reference_range = check_number("reference_range", reference_range, minimum=0.0,
+                                                strict_minimum=True, maximum=1.0, unit="rad")
+            bound = np.full(7, self.reference_range)
+            self.action_space = spaces.Box(-bound, bound, dtype=np.float64)
         limits = self.handles.joint_limits
         inf7 = np.full(7, np.inf)
         self.observation_space = spaces.Dict({
@@ -404,6 +442,8 @@ class BaxterEnv(gym.Env):
         self.task.initialize_episode(self.physics, self.np_random,
                                      {k: checked[k] for k in self.task.option_keys if k in checked})
         self.task.begin_episode(self.reference, self.control_dt)
+        if self.controller is not None:
+            self.controller.reset()
         mujoco.mj_forward(self.model, self.data)
         if self._actuator is not None:
             # the sensors' noise has its own stream, spawned from the episode's seed sequence (the
@@ -463,13 +503,14 @@ class BaxterEnv(gym.Env):
         Speed: a plain task's (no reward) step costs ~1.65 bare ``mj_step`` of its model (~12 us
         against ~7 us, ``benchmarks/bench_envs.py``), most of the rest being the observation's
         seven new arrays (~0.25 us each after a step); each NumPy call here costs ~0.2-0.4 us.
+        BaxterTrack-v0's reward brings it to ~20 us (2.7x).
         """
         if self.reference is None:
             raise RuntimeError("call reset() before step()")
         substeps = self._n_substeps
         if substeps > 1:
             substeps = max(min(substeps, self._n_steps - self._step), 1)
-        self._advance(self.check_action(action), substeps)
+        self._apply(self.check_action(action), substeps)
         reward, terminated, info = self.step_outcome()
         truncated = self._step >= self._n_steps
         if truncated or terminated:
@@ -477,9 +518,18 @@ class BaxterEnv(gym.Env):
         return self._observation(), reward, terminated, truncated, info
 
     def check_action(self, action: object) -> np.ndarray:
-        """``action`` as the (7,) float64 torque (N·m) a step applies: :class:`ActionError` for
-        another shape than (7,), NaN or inf, or anything that is not numbers; finite values
-        beyond ±1e9 N·m clipped to the effort limits (see the module docstring)."""
+        """``action`` as the (7,) float64 array a step applies: :class:`ActionError` for
+        another shape than (7,), NaN or inf, or anything that is not numbers; torques (N·m)
+        beyond ±1e9 clipped to the effort limits (see the module docstring); reference offsets
+        (rad, ``action_mode="reference"``) clipped to ``±reference_range``."""
+        if self.action_mode == "reference":
+            return np.clip(self._checked_torque(action), -self.reference_range, self.reference_range)
+        if self.action_mode == "residual" and self.residual_fraction < 1.0:
+            return np.clip(self._checked_torque(action), self.action_space.low, self.action_space.high)
+        return self._checked_torque(action)
+
+    def _checked_torque(self, action: object) -> np.ndarray:
+        """:meth:`check_action` for the torque modes."""
         torque = action if type(action) is _NDARRAY and action.dtype is _FLOAT64 else _as_action(action)
         # the usual action in two C calls: 7 numbers (a list of 7 floats: another shape gives
         # another length, nested lists or a float, on which hypot raises TypeError) whose 2-norm
@@ -500,7 +550,21 @@ class BaxterEnv(gym.Env):
         physics). ``step`` is this, ``control_timestep / control_dt`` times, plus the rest."""
         if self.reference is None:
             raise RuntimeError("call reset() before physics_step()")
-        self._advance(torque, 1)
+        self._apply(torque, 1)
+
+    def _advance_with_controller(self, action: np.ndarray, substeps: int) -> None:
+        """``substeps`` physics steps with the adaptive neural controller in the loop, every step:
+        its torque plus the agent's (``"residual"``, the sum clipped to the effort limits), or its
+        torque for the reference shifted by the agent's offset (``"reference"``, rad)."""
+        controller, residual = self.controller, self.action_mode == "residual"
+        for _ in range(substeps):
+            obs = self._observation()
+            if residual:
+                torque = np.clip(controller.step(obs) + action, self._low, self._high)
+            else:
+                obs["q_ref"] += action
+                torque = controller.step(obs)
+            self._advance(torque, 1)
 
     def _advance(self, torque: np.ndarray, substeps: int) -> None:
         """``substeps`` physics steps holding the checked ``torque`` (7,) N·m."""
@@ -748,6 +812,17 @@ class BaxterEnv(gym.Env):
 
 #: The code of the one function whose ``mj_step`` call may warn of an instability for ``info``.
 _ENV_STEP_CODE = BaxterEnv._advance.__code__
+
+
+#: The environments' action modes (``action_mode=``).
+ACTION_MODES = ("torque", "residual", "reference")
+
+
+def _check_action_mode(value: object) -> str:
+    """``value`` if it is one of :data:`ACTION_MODES`, else :class:`InvalidInputError`."""
+    if not isinstance(value, str) or value not in ACTION_MODES:
+        raise InvalidInputError(f"action_mode must be one of {', '.join(ACTION_MODES)}, got {value!r}")
+    return value
 
 
 def _payload_range(value: object) -> tuple[float, float]:

@@ -29,7 +29,7 @@ class BaxterDrawEnv(BaxterEnv):
         Drawing time (s) of the default reference (the ideal curve), default 6.
     coverage_weight, stray_weight, contact_weight, press_weight : float
         Reward weights (per unit coverage; per metre of stray ink; per second on the paper near
-        the target; per second pressed through the sheet), default 1, 5, 0.1 and 1.
+        the target; per second pressed hard on the sheet), default 1, 5, 0.1 and 1.
     success_coverage : float
         Coverage of ``info["is_success"]``, default 0.9.
     target_offset_range : float, optional

@@ -194,10 +194,13 @@ class BaxterTask(control.Task):
         self.last_info = info
 
     def action_spec(self, physics: BaxterPhysics) -> specs.BoundedArray:
-        """(7,) float64 joint torques in N·m within the effort limits, named ``torque``."""
+        """(7,) float64 joint torques in N·m within the effort limits, named ``torque`` (a residual
+        torque in ``action_mode="residual"``; reference offsets in rad, named ``reference_offset``,
+        in ``action_mode="reference"``)."""
         space = self.gym_env.action_space
+        name = "reference_offset" if self.gym_env.action_mode == "reference" else "torque"
         return specs.BoundedArray(shape=space.shape, dtype=np.float64, minimum=space.low,
-                                  maximum=space.high, name="torque")
+                                  maximum=space.high, name=name)
 
     def observation_spec(self, physics: BaxterPhysics) -> collections.OrderedDict:
         """An ``OrderedDict`` of the Gymnasium observation space's entries (float64)."""

@@ -225,6 +225,8 @@ def test_shares_partition_the_spheres_and_the_reward_is_made_of_its_terms(small_
         obs, reward, terminated, truncated, info = small_env.step(controller.step(obs))
         step += 1
         assert info["poured"] == obs["task"][7]
+        poured, spilled, _ = small_env.task.shares(small_env.physics)     # the compiled counts agree
+        assert info["poured"] == poured and info["spilled"] == pytest.approx(spilled, abs=1e-15)
         # the default weights 1, 0.1, 0.1 and 1 (envs.tasks.pour.PourTask)
         expected = (info["poured"] + 0.1 * info["over_cup"] + 0.1 * info["over_cup"] * info["tilted"]
                     - info["spilled"]) / 1.2

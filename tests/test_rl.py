@@ -31,3 +31,37 @@ def test_ppo_runs_1000_steps():
     action, _ = model.predict(obs, deterministic=True)
     assert action.shape == (7,) and np.all(np.abs(action) <= 1.0)
     env.close()
+
+
+def test_ppo_learns_on_the_residual_and_reference_modes_without_error():
+    """A residual and a reference agent through the same wrappers (1,000 steps each, 100 Hz)."""
+    from envs.wrappers import FlatObservation
+
+    for kwargs in ({"action_mode": "residual", "residual_fraction": 0.1},
+                   {"action_mode": "reference", "reference_range": 0.05}):
+        env = FlatObservation(NormalizedTorque(gym.make("envs:BaxterTrack-v0", duration=0.5,
+                                                        control_timestep=0.01, **kwargs)), dtype="float32")
+        sb3_check_env(env, warn=True)
+        model = PPO("MlpPolicy", env, n_steps=250, batch_size=50, n_epochs=1, seed=0, device="cpu",
+                    policy_kwargs={"net_arch": [16, 16]})
+        model.learn(total_timesteps=1000)
+        obs, _ = env.reset(seed=0)
+        action, _ = model.predict(obs, deterministic=True)
+        assert action.shape == (7,) and np.all(np.abs(action) <= 1.0)
+        env.close()
+
+
+def test_the_issue_s_newcomer_line_checks_and_trains():
+    """Issue 14's "done when": the residual pour at 100 Hz through SB3's checker and 300 PPO steps."""
+    from envs.wrappers import FlatObservation
+
+    pour = gym.make("envs:BaxterPour-v0", control_timestep=0.01, action_mode="residual", n_spheres=4,
+                    duration=0.5, settle_time=0.1)
+    env = FlatObservation(NormalizedTorque(pour), dtype="float32")
+    sb3_check_env(env, warn=True)
+    model = PPO("MlpPolicy", env, n_steps=100, batch_size=50, n_epochs=1, seed=0, device="cpu",
+                policy_kwargs={"net_arch": [16, 16]})
+    model.learn(total_timesteps=300)
+    _, _, _, _, info = env.step(env.action_space.sample())
+    assert {"poured", "spilled", "over_cup", "tilted", "is_success"} <= set(info)
+    env.close()

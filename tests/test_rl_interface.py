@@ -8,6 +8,7 @@ import pytest
 from dm_control.utils import rewards as dm_rewards
 
 import envs  # noqa: F401  (registers the environments)
+from dmp_pipeline.dmp import minimum_jerk
 from dmp_pipeline.errors import InvalidInputError
 from envs.draw import BaxterDrawEnv
 from envs.pour import BaxterPourEnv
@@ -139,13 +140,16 @@ def test_pour_can_end_on_spill():
     assert terminated and not truncated and info["spilled"] >= 0.5 and reward < 0
 
 
-def test_drawing_through_the_paper_is_penalised_not_rewarded():
-    """The exploit of issue 14: references 3 cm below the sheet gave return 1 and full coverage."""
+def test_the_pen_cannot_be_driven_through_the_paper_and_pressing_is_penalised():
+    """The exploit of issue 14: references 3 cm below the sheet gave return 1 and full coverage.
+    Now the pen comes down from 2 cm above the sheet and is told to go 3 cm below it: its stop
+    meets the sheet (the tip at most a few mm past its travel), no ink, a negative return."""
     env = BaxterDrawEnv(duration=1.5)
     returns = {}
     for depth in (0.0, 0.03):
         t, path = ideal_tool_path(duration=1.5)
-        path = path + [0.0, 0.0, -depth]
+        descent = minimum_jerk(np.clip((t - 0.05) / 0.15, 0.0, 1.0))
+        path = path + np.column_stack([np.zeros_like(t), np.zeros_like(t), 0.02 - (0.02 + depth) * descent])
         reference = joint_reference_from_path(env.model, t[::10], path[::10])
         obs, _ = env.reset(seed=0, options={"reference": reference})
         controller = ReplayController(env.physics)
@@ -157,10 +161,12 @@ def test_drawing_through_the_paper_is_penalised_not_rewarded():
                 break
         returns[depth] = (total, press, info)
     drawn, through = returns[0.0], returns[0.03]
-    assert drawn[2]["ink_coverage"] > 0.95 and drawn[2]["is_success"] and drawn[1] == 0.0
-    assert through[2]["max_depth"] > PEN_TRAVEL and through[2]["ink_coverage"] < 0.05
-    assert through[0] < 0.0 < drawn[0] and through[1] < -1.0
-    assert PAPER_Z - 0.03 < PAPER_Z - PEN_TRAVEL
+    assert drawn[2]["ink_coverage"] > 0.9 and drawn[1] > -0.2 and drawn[0] > 1.0      # (a brief overshoot)
+    assert PEN_TRAVEL < through[2]["max_depth"] < PEN_TRAVEL + 0.005          # stopped by the sheet
+    assert through[2]["ink_coverage"] < 0.2 and through[0] < 0.0 and through[1] < 0.0   # inked on the way down
+    assert "unstable" not in through[2]
+    tip = env.task.tip_position(env.physics)
+    assert tip[2] > PAPER_Z - PEN_TRAVEL - 0.005
 
 
 # ----------------------------------------------------------------------------- vector envs
@@ -188,3 +194,61 @@ def test_vector_envs_run_across_episode_ends(vectorization):
             assert ends >= 2
         finally:
             vec.close()
+
+
+# ----------------------------------------------------------------------------- action modes
+def test_residual_mode_with_zero_action_is_the_controller_in_the_loop():
+    """The controller inside the env (residual 0, or a reference offset of 0) steps exactly as the
+    same controller run outside it on a torque-mode env."""
+    from envs.robot import make_controller
+
+    outside = BaxterTrackEnv(duration=0.2)
+    controller = make_controller("rbfnn", dt=outside.control_dt, torque_limits=outside.action_space.high,
+                                 config=outside.config, actuation=outside.actuation)
+    obs, _ = outside.reset(seed=4)
+    controller.reset()
+    for _ in range(100):
+        obs, *_ = outside.step(controller.step(obs))
+    for mode in ("residual", "reference"):
+        inside = BaxterTrackEnv(duration=0.2, action_mode=mode, control_timestep=0.01)
+        inside.reset(seed=4)
+        for _ in range(10):
+            inner, *_ = inside.step(np.zeros(7))
+        np.testing.assert_array_equal(inner["qpos"], obs["qpos"])
+        assert inside.controller is not None and inside.controller.n_steps_ == 100
+
+
+def test_reference_mode_shifts_what_the_controller_tracks():
+    env = BaxterTrackEnv(duration=0.6, action_mode="reference", reference_range=0.05)
+    assert np.all(env.action_space.high == 0.05)
+    obs, _ = env.reset(seed=0)
+    offset = np.array([0.03, -0.02, 0.0, 0.02, 0.0, 0.0, 0.0])
+    for _ in range(500):
+        obs, reward, *_ = env.step(np.append(offset[:6], 0.2))         # w2's 0.2 rad is clipped to 0.05
+    shifted = offset.copy()
+    shifted[6] = 0.05
+    np.testing.assert_allclose(env.true_qpos() - obs["q_ref"], shifted, atol=0.01)
+    assert reward < 0.9                                                  # off the task's reference
+    with pytest.raises(InvalidInputError, match="action_mode"):
+        BaxterTrackEnv(duration=0.2, action_mode="torques")
+
+
+def test_residual_mode_adds_the_agent_torque():
+    ends = []
+    for push in (0.0, 3.0):
+        env = BaxterTrackEnv(duration=0.3, action_mode="residual")
+        env.reset(seed=0)
+        for _ in range(200):
+            env.step(np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, push]))    # N·m on w2
+        ends.append(env.true_qpos())
+    pushed = ends[1] - ends[0]
+    assert pushed[6] > 0.002 and np.abs(pushed[:6]).max() < 0.5 * pushed[6]
+
+
+def test_residual_fraction_bounds_the_agent_torque():
+    env = BaxterTrackEnv(duration=0.1, action_mode="residual", residual_fraction=0.1)
+    np.testing.assert_allclose(env.action_space.high, 0.1 * np.array([50, 50, 50, 50, 15, 15, 15]))
+    env.reset(seed=0)
+    np.testing.assert_array_equal(env.check_action(np.full(7, 100.0)), env.action_space.high)
+    with pytest.raises(InvalidInputError, match="residual_fraction"):
+        BaxterTrackEnv(duration=0.1, action_mode="residual", residual_fraction=0.0)

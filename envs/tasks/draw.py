@@ -2,8 +2,8 @@
 
 Geometry (m, base frame; the table top is at :data:`~envs.tasks.base.TABLE_TOP_Z` = -0.22):
 
-* **Paper**: an A4 sheet (0.210 m along x by 0.297 m along y, 1 mm thick, visual only: it
-  does not collide) centred at (0.65, 0.20) on the table; its surface is at
+* **Paper**: an A4 sheet (0.210 m along x by 0.297 m along y, 1 mm thick, visual only: the
+  pen's stop collides with the table under it) centred at (0.65, 0.20) on the table; its surface is at
   :data:`PAPER_Z` = -0.219.
 * **Target curve** (printed on the paper in light grey): one period of the sinusoid
   ``x = 0.65 + 0.03 sin(2 pi (y - 0.10) / 0.20)`` for y from 0.10 to 0.30 (amplitude
@@ -28,17 +28,18 @@ Geometry (m, base frame; the table top is at :data:`~envs.tasks.base.TABLE_TOP_Z
   tip is on the paper when the tool point is at :data:`DRAW_TOOL_Z` = -0.119. The default
   payload is 0 kg (the pen's own mass is the only held load).
 
-Contact model (a tolerance band, no paper collision): the pen does not collide with anything
-(``contype = conaffinity = 0``); it *touches* the paper when its tip is over the sheet and at
-most :data:`INK_TOLERANCE` (2 mm) above the paper surface. Below the surface the tip is taken
-as pressing on the paper (a pen with a spring-loaded tip; the depth is not resisted but is
-reported as ``info["max_depth"]``) down to the tip's travel, :data:`PEN_TRAVEL` (5 mm, an
-assumption); a tip deeper than that would have been stopped by the sheet, so it lays no ink
-and the ``press`` reward term penalises the depth (the sheet still does not collide: an agent
-can drive the pen through it, it just gains nothing and loses reward). A few mm of tracking
-error therefore neither lifts the pen nor pushes the arm into the table: the gripper stays
-about 0.10 m above the table. References press the tip :data:`PRESS_DEPTH` (1 mm) below the
-surface, as a person presses a pen.
+Contact model (a spring-loaded tip; :data:`PEN_TRAVEL` is an assumption): the pen's barrel does
+not collide (``contype = conaffinity = 0``); it *touches* the paper when its tip (the site
+``pen_tip``, where the tip would be unretracted) is over the sheet, at most
+:data:`INK_TOLERANCE` (2 mm) above the paper surface and at most :data:`PEN_TRAVEL` (5 mm) below
+it: the tip retracts into the pen without resisting (the depth is reported as
+``info["max_depth"]``). At the end of the travel the pen's body meets the sheet: a sphere of
+the pen's radius, ``pen_stop``, collides with the table under the sheet (a hard contact, with
+nothing else), so the pen cannot be driven through the paper; the arm stalls on it as a real one
+would, and the ``press`` reward term penalises pressing there. A few mm of tracking error
+therefore neither lifts the pen nor loads the arm: the gripper stays about 0.10 m above the
+table. References press the tip :data:`PRESS_DEPTH` (1 mm) below the surface, as a person
+presses a pen.
 
 Ink: while touching, the tip's (x, y) is appended to the trace whenever it is at least
 :data:`INK_SPACING` (0.5 mm) from the last ink point or starts a new stroke (pen down), so
@@ -79,8 +80,8 @@ steps of a control step; dm_control's ``tolerance`` for the shaped terms):
 * ``contact = contact_weight * sum(dt * on_paper * near_target)`` (per second of drawing):
   ``on_paper`` is 1 while the tip's height is in the inking window and falls to 0.1 20 mm
   outside it, ``near_target`` is 1 within 3 mm of the target curve and 0.1 at 23 mm;
-* ``press = -press_weight * sum(dt * (1 - within_travel))``: 0 down to the tip's travel,
-  -press_weight per second 10 mm deeper (pressing through the sheet).
+* ``press = -press_weight * sum(dt * (1 - within_travel))``: 0 down to half the tip's travel
+  (2.5 mm), -0.9 press_weight per second at its end, where the pen's stop meets the sheet.
 
 ``info["is_success"]``: at least ``success_coverage`` (0.9) of the target covered with at
 most 10 % of the ink points off it.
@@ -161,8 +162,9 @@ INK_SPACING = 0.0005
 COVERAGE_TOLERANCE = 0.003
 #: How far below the paper surface references put the tip (a pressed pen).
 PRESS_DEPTH = 0.001
-#: Travel of the pen's spring-loaded tip (m; assumption): a tip deeper than this below the paper
-#: surface would be stopped by the sheet, so it lays no ink there and the reward penalises it.
+#: Travel of the pen's spring-loaded tip (m; assumption): the tip retracts freely (no force) down
+#: to this depth below the paper surface, where the pen's body meets the sheet (a hard contact);
+#: ink is laid down to this depth only.
 PEN_TRAVEL = 0.005
 
 # ----------------------------------------------------------------------------- timing (s)
@@ -652,6 +654,12 @@ def target_body_pose(target: TargetPlacement) -> tuple[np.ndarray, np.ndarray]:
     return position, np.array([np.cos(half), 0.0, 0.0, np.sin(half)])
 
 
+#: The pen stop's contact (MuJoCo's solref, solimp): stiffer than the default (0.02 s time constant)
+#: so that a stiff arm pressing on it sinks a few mm at most, still stable at the 1 ms step (the
+#: time constant is kept at >= 2 steps).
+_STOP_SOLREF, _STOP_SOLIMP = (0.004, 1.0), (0.95, 0.99, 0.001, 0.5, 2.0)
+
+
 def add_pen(spec: mujoco.MjSpec) -> None:
     """Add the pen to the hand: body ``pen`` at the tool point (gravcomp 0), site ``pen_tip``."""
     pen = spec.body("left_hand").add_body(name="pen", pos=[0.0, 0.0, TOOL_OFFSET])
@@ -666,6 +674,14 @@ def add_pen(spec: mujoco.MjSpec) -> None:
                  fromto=[0.0, 0.0, -PEN_GRIP, 0.0, 0.0, PEN_LENGTH - PEN_RADIUS],
                  contype=0, conaffinity=0, rgba=_RGBA_PEN)
     pen.add_site(name="pen_tip", pos=[0.0, 0.0, PEN_LENGTH], size=[0.002, 0, 0], rgba=[0.9, 0.1, 0.1, 1])
+    # the end of the tip's travel: a sphere of the pen's radius whose bottom meets the table top
+    # (PAPER_THICKNESS under the sheet's surface) when the tip is PEN_TRAVEL below that surface.
+    # It collides with the table only (contype 1 meets the table's conaffinity 1; conaffinity 0:
+    # no other contype reaches it), never while drawing at up to PEN_TRAVEL deep.
+    stop_height = PEN_TRAVEL - PAPER_THICKNESS + PEN_RADIUS
+    pen.add_geom(name="pen_stop", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[PEN_RADIUS, 0, 0],
+                 pos=[0.0, 0.0, PEN_LENGTH - stop_height], contype=1, conaffinity=0, condim=3, group=3,
+                 rgba=[0.9, 0.1, 0.1, 0.0], priority=1, solref=list(_STOP_SOLREF), solimp=list(_STOP_SOLIMP))
 
 
 def add_paper_camera(spec: mujoco.MjSpec) -> None:
@@ -717,11 +733,11 @@ class DrawTask(Task):
                                              strict_minimum=True, maximum=1.0)
         #: dm_control tolerance terms: the tip's height within the inking window (m), 0.1 at
         #: 20 mm outside it; its distance (m) from the target curve within the coverage
-        #: tolerance, 0.1 at 20 mm beyond; the depth below the paper (m) within the tip's travel,
-        #: 0.1 at 10 mm deeper (the press penalty is 1 minus that)
+        #: tolerance, 0.1 at 20 mm beyond; the depth below the paper (m) within half the tip's
+        #: travel, 0.1 at the travel's end where the pen stops (the press penalty is 1 minus that)
         self._on_paper = Tolerance((PAPER_Z - PEN_TRAVEL, PAPER_Z + INK_TOLERANCE), 0.02, "gaussian", 0.1)
         self._near_target = Tolerance((0.0, COVERAGE_TOLERANCE), 0.02, "gaussian", 0.1)
-        self._within_travel = Tolerance((-math.inf, PEN_TRAVEL), 0.01, "gaussian", 0.1)
+        self._within_travel = Tolerance((-math.inf, PEN_TRAVEL / 2), PEN_TRAVEL / 2, "gaussian", 0.1)
         self.target_offset_range = None
         if target_offset_range is not None:
             half = check_number("target_offset_range", target_offset_range, minimum=0.0, unit="m")
@@ -797,11 +813,14 @@ class DrawTask(Task):
         self._stroke_start: list[bool] = []
         self._was_touching = False
         self._covered = np.zeros(N_TARGET_SAMPLES, dtype=bool)
+        self._n_covered = 0              # = self._covered.sum()
+        self._last_ink = (math.nan, math.nan)
         self._new_covered = 0
         self._new_stray = 0
         self._stray_points = 0
         self._contact_sum = 0.0          # sum over physics steps of dt on_paper near_target (s)
         self._press_sum = 0.0            # sum over physics steps of dt (1 - within_travel) (s)
+        self._last_query: tuple[float, float, float] | None = None     # x, y (m) and its distance (m)
         self._max_depth = 0.0
         self._step_dt = 0.001
         self._last_time = 0.0
@@ -815,31 +834,34 @@ class DrawTask(Task):
         """Ink (see the module docstring) and the reward's accumulators, every physics step:
         new coverage and stray ink since the last :meth:`reward`, and the time integrals of the
         contact and press terms."""
-        tip = physics.data.site_xpos[self._tip_id]
+        x, y, height = physics.data.site_xpos[self._tip_id].tolist()
         dt, self._last_time = time - self._last_time, time
-        height = float(tip[2])
-        over_sheet = (abs(tip[0] - PAPER_CENTRE[0]) <= PAPER_SIZE[0] / 2
-                      and abs(tip[1] - PAPER_CENTRE[1]) <= PAPER_SIZE[1] / 2)
+        over_sheet = (abs(x - PAPER_CENTRE[0]) <= PAPER_SIZE[0] / 2
+                      and abs(y - PAPER_CENTRE[1]) <= PAPER_SIZE[1] / 2)
         depth = PAPER_Z - height
         if over_sheet:
-            self._max_depth = max(self._max_depth, depth)
-            if depth > PEN_TRAVEL:
+            if depth > self._max_depth:
+                self._max_depth = depth
+            if depth > PEN_TRAVEL / 2:
                 self._press_sum += dt * (1.0 - self._within_travel(depth))
             on_paper = self._on_paper(height)
             if on_paper > 0.01:
-                distance = float(self._geometry.samples_tree.query(tip[:2])[0])
-                self._contact_sum += dt * on_paper * self._near_target(distance)
+                self._contact_sum += dt * on_paper * self._near_target(self._target_distance(x, y))
         touching = over_sheet and -PEN_TRAVEL <= -depth <= INK_TOLERANCE
         if touching:
-            point = tip[:2].copy()
             new_stroke = not self._was_touching
-            if new_stroke or np.sum((point - self._ink[-1]) ** 2) >= INK_SPACING ** 2:
+            if not new_stroke:
+                last_x, last_y = self._last_ink
+            if new_stroke or (x - last_x) ** 2 + (y - last_y) ** 2 >= INK_SPACING ** 2:
+                point = np.array((x, y))
                 self._ink.append(point)
+                self._last_ink = (x, y)
                 self._stroke_start.append(new_stroke)
                 near = self._geometry.samples_tree.query_ball_point(point, COVERAGE_TOLERANCE)
                 if near:
-                    fresh = ~self._covered[near]
-                    self._new_covered += int(fresh.sum())
+                    fresh = int(np.count_nonzero(~self._covered[near]))
+                    self._new_covered += fresh
+                    self._n_covered += fresh
                     self._covered[near] = True
                 else:
                     self._new_stray += 1
@@ -856,6 +878,15 @@ class DrawTask(Task):
         tip = physics.data.site_xpos[self._tip_id]
         return np.array([tip[0], tip[1], tip[2], 1.0 if is_touching(tip) else 0.0])
 
+    def _target_distance(self, x: float, y: float) -> float:
+        """Distance (m) from the tip's (x, y) (m) to the nearest target sample, queried again only
+        once the tip has moved :data:`INK_SPACING` / 2 from where it was last queried (a KD-tree
+        query costs ~15 us; the term then lags the tip by at most 0.25 mm)."""
+        last = self._last_query
+        if last is None or (x - last[0]) ** 2 + (y - last[1]) ** 2 > (INK_SPACING / 2) ** 2:
+            self._last_query = (x, y, float(self._geometry.samples_tree.query((x, y))[0]))
+        return self._last_query[2]
+
     def reward(self, physics: BaxterPhysics) -> tuple[float, dict[str, float]]:
         """The terms since the last call (they sum to the reward; module docstring), and they
         restart: ``coverage``, ``stray``, ``contact``, ``press``."""
@@ -870,7 +901,7 @@ class DrawTask(Task):
     def success(self, physics: BaxterPhysics) -> bool:
         """At least ``success_coverage`` of the target covered, with at most 10 % of the ink
         points farther than the coverage tolerance from it."""
-        return bool(self._covered.mean() >= self.success_coverage
+        return bool(self._n_covered >= self.success_coverage * N_TARGET_SAMPLES
                     and self._stray_points <= 0.1 * max(len(self._ink), 1))
 
     def info(self, physics: BaxterPhysics) -> dict[str, Any]:

@@ -137,6 +137,7 @@ from ..robot import (
     get_handles,
 )
 from ..robot.baxter import ARM_JOINTS, LEFT_ARM_MOUNT_RPY, LEFT_ARM_MOUNT_XYZ
+from ._reward_kernels import pour_counts
 from .base import FLOOR_Z, TABLE_CENTRE, TABLE_HALF, TABLE_TOP_Z, Task, TaskCheck, add_table, read_only
 from .rewards import Tolerance, check_weight
 
@@ -961,9 +962,13 @@ class PourTask(Task):
     def reward(self, physics: BaxterPhysics) -> tuple[float, dict[str, float]]:
         """The reward of the class docstring and its terms: ``poured``, ``spilled`` (shares),
         ``over_cup`` and ``tilted`` (tolerance terms in [0, 1])."""
-        poured, spilled, _ = self.shares(physics)
+        data, n = physics.data, self.n_spheres
+        # the counts of shares() in one compiled pass (envs.tasks._reward_kernels; ~1 us, not ~19)
+        container = self._container_id
+        in_cup, in_container = pour_counts(self._qpos, data.xpos[container], data.xmat[container],
+                                           self._container_box, self._cup_centre, self._cup_box)
+        poured, spilled = in_cup / n, (n - in_cup - in_container) / n
         self._spilled = spilled
-        data = physics.data
         offset = data.xpos[self._container_id, :2] - self._cup_centre[:2]
         over_cup = self._over_cup(math.hypot(float(offset[0]), float(offset[1])))
         tilted = self._tilted(self.tilt(physics))

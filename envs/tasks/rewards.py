@@ -88,19 +88,12 @@ class Tolerance:
                                      value_at_margin=self.value_at_margin)
 
 
-    def mean(self, values: list[float]) -> float:
-        """The mean of the term over ``values`` (a list of floats, e.g. one per joint).
-
-        For a target point at 0 (``bounds == (0, 0)``) with the gaussian or quadratic sigmoid
-        this is the closed form ``exp(-0.5 (scale x / margin)^2)`` or ``max(0, 1 - (scale x /
-        margin)^2)`` per value (dm_control's, 14 terms in ~1 us instead of ~5 us)."""
-        if self.bounds == (0.0, 0.0) and self.margin > 0.0 and self.sigmoid in ("gaussian", "quadratic"):
-            q = (self._scale / self.margin) ** 2
-            if self.sigmoid == "gaussian":
-                k, exp = -0.5 * q, math.exp
-                return sum([exp(k * x * x) for x in values]) / len(values)
-            return sum([max(0.0, 1.0 - q * x * x) for x in values]) / len(values)
-        return sum(map(self, values)) / len(values)
+    def closed_form_factor(self) -> float:
+        """``(scale / margin)^2`` (1 / unit^2) of a term at 0 (``bounds == (0, 0)``): the term is
+        ``exp(-0.5 f x^2)`` (gaussian) or ``max(0, 1 - f x^2)`` (quadratic). ValueError otherwise."""
+        if not (self.bounds == (0.0, 0.0) and self.margin > 0.0 and self.sigmoid in ("gaussian", "quadratic")):
+            raise ValueError(f"{self!r} has no closed form at 0")
+        return (self._scale / self.margin) ** 2
 
 
 def check_weight(name: str, value: object) -> float:

@@ -37,6 +37,7 @@ from dmp_pipeline.errors import InvalidInputError
 from dmp_pipeline.validation import check_duration
 
 from ..robot import GRIPPER_DOWN, BaxterPhysics, solve_path
+from ._reward_kernels import track_terms
 from .base import ReferenceCache, Task
 from .rewards import Tolerance, check_weight
 
@@ -105,6 +106,8 @@ class TrackTask(Task):
             raise InvalidInputError(f"control_weight must be in [0, 1], got {control_weight!r}")
         self._tracking = Tolerance((0.0, 0.0), self.band, "gaussian", 0.1)
         self._small_control = Tolerance((0.0, 0.0), 1.0, "quadratic", 0.0)
+        self._gaussian_k = -0.5 * self._tracking.closed_form_factor()
+        self._quadratic_q = self._small_control.closed_form_factor()
 
     def default_reference(self, physics: BaxterPhysics) -> Trajectory:
         return circle_reference(physics.model, self.duration)
@@ -116,22 +119,16 @@ class TrackTask(Task):
         self._ctrl = _reader(data.ctrl, handles.actuator_ids)
         self._inverse_effort = 1.0 / np.asarray(handles.effort_limits, dtype=float)
 
-    def _terms(self, physics: BaxterPhysics) -> tuple[list[float], list[float]]:
-        """e_i (rad) at the step's time and tau_i / effort_i, 7 floats each (signed: the terms
-        are symmetric)."""
+    def reward(self, physics: BaxterPhysics) -> tuple[float, dict[str, float]]:
         reference = self.reference
         step = min(int(round(physics.data.time / self.control_dt)), reference.n_steps)
-        errors = (self._qpos() - reference.q[step]).tolist()
-        efforts = (self._ctrl() * self._inverse_effort).tolist()
-        return errors, efforts
-
-    def reward(self, physics: BaxterPhysics) -> tuple[float, dict[str, float]]:
-        errors, efforts = self._terms(physics)
-        tracking = self._tracking.mean(errors)
-        small_control = self._small_control.mean(efforts)
+        # the two Tolerance terms' closed form, compiled (envs.tasks._reward_kernels; tested
+        # against dm_control's tolerance): ~1 us instead of ~7 us a step
+        tracking, small_control, self._max_error = track_terms(
+            self._qpos(), reference.q[step], self._ctrl(), self._inverse_effort,
+            self._gaussian_k, self._quadratic_q)
         weight = self.control_weight
         reward = tracking * ((1.0 - weight) + weight * small_control)
-        self._max_error = max(max(errors), -min(errors))
         return reward, {"tracking": tracking, "small_control": small_control, "max_error": self._max_error}
 
     def success(self, physics: BaxterPhysics) -> bool:
