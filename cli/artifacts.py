@@ -13,7 +13,10 @@ A run directory (``baxter-lfd run``) holds::
         tracking/<case>.npz      time series of one closed-loop run (format below)
         metrics.json             every stage's numbers and the scenario's checks
         run.rrd                  the rerun recording
-        report/*.png             figures (``baxter-lfd report``)
+        video/<case>.mp4         the tracking case filmed (H.264, 25 frames per simulated s,
+                                 320x240; ``run --video``, :mod:`cli.video`)
+        report/*.png             figures (``baxter-lfd report``; a filmed case also
+                                 <case>_frames.png, a strip of frames from its video)
 
 Every file is written to a temporary name in the destination directory and renamed into
 place (:func:`dmp_pipeline.atomic.atomic_output`, with the usual mode ``0o666 & ~umask``), so an
@@ -48,11 +51,17 @@ MODEL = "model.npz"
 TRAJECTORIES = "trajectories"
 TRACKING = "tracking"
 REPORT = "report"
+VIDEO = "video"
 
 RUN_FORMAT = "baxter-lfd/run"
 TRACKING_FORMAT = "baxter-lfd/tracking"
 TRACKING_VERSION = 1
 
+
+
+def video_path(case: str) -> str:
+    """The run-directory path of a tracking case's video (``video/<case>.mp4``)."""
+    return f"{VIDEO}/{case}.mp4"
 
 
 def to_jsonable(value: Any) -> Any:

@@ -211,7 +211,9 @@ def _recording(path: Path | None, spawn: bool, name: str, quiet: bool = False):
 
     if path is not None:
         _check_output(path)
-    return RunRecording(path, spawn=spawn, recording_name=name, quiet=quiet)
+    # one rerun application id per command (the viewer keeps one blueprint per application id)
+    kind = name.split("-", 1)[0]
+    return RunRecording(path, spawn=spawn, recording_name=name, application_id=f"baxter-lfd-{kind}", quiet=quiet)
 
 
 def _check_output(path: Path) -> None:
@@ -329,6 +331,50 @@ def parse_env_option(text: str) -> tuple[str, Any]:
         return key, tomllib.loads(f"v = {value}")["v"]
     except tomllib.TOMLDecodeError:
         return key, value
+
+
+#: Whether ``run`` films its tracking cases by default (``--video/--no-video``): no, a video adds
+#: ~17 % to a pour or drawing run and ~70 % to circle_payload (cli/video.py's docstring).
+#: ``track`` films only with ``--video`` too.
+RUN_VIDEO_DEFAULT = False
+
+
+def video_options(default: bool, why: str = "") -> Callable[[Callable], Callable]:
+    """``--video/--no-video`` (default ``default``, ``why`` said in the help) and
+    ``--video-camera NAME`` on a command."""
+    def decorate(command: Callable) -> Callable:
+        command = click.option("--video-camera", metavar="NAME",
+                               help="Film from this camera of the environment's model (e.g. overview, front; "
+                                    "pour: pour; draw: paper); default the task's own (overview). Implies "
+                                    "--video.")(command)
+        state = ("on" if default else "off") + (f": {why}" if why else "")
+        command = click.option("--video/--no-video", "video", default=None,
+                               help=f"Film the tracking episode (MuJoCo offscreen rendering, MUJOCO_GL=egl "
+                                    f"without a display) into an H.264 MP4, 320x240 at 25 frames per "
+                                    f"simulated second [default: {state}].")(command)
+        return command
+    return decorate
+
+
+def _want_video(video: bool | None, camera: str | None, default: bool, quiet: bool) -> bool:
+    """Whether to film: ``--video``/``--video-camera`` ask for it (and a video that cannot be
+    made here is bad input), ``--no-video`` refuses it, else ``default`` (and a video that cannot
+    be made is a one-line warning, and none is made)."""
+    if camera is not None and video is False:
+        raise BadInput("--video-camera films the run: drop --no-video")
+    explicit = video is True or camera is not None
+    if not (explicit or (video is None and default)):
+        return False
+    from .video import video_unavailable
+
+    reason = video_unavailable()
+    if reason is None:
+        return True
+    if explicit:
+        raise BadInput(f"--video: {reason}")
+    if not quiet:
+        click.echo(f"warning: no video: {reason} (--no-video turns it off)", err=True)
+    return False
 
 
 def _load(kind: str, path: Path):
@@ -627,24 +673,27 @@ def retarget(model_path: Path, output: Path, start: str | None, goal: str | None
               type=click.Path(dir_okay=False, path_type=Path), help="Metrics file to write (JSON).")
 @click.option("--series", type=click.Path(dir_okay=False, path_type=Path),
               help="Also write the time series (.npz; read them with cli.artifacts.load_tracking).")
+@video_options(default=False)
 @common_options
 def track(traj_path: Path | None, env_id: str, controller: str, payload: float | None,
           env_options: tuple[str, ...], duration: float | None, seed: int, actuation: str, gains: str,
-          output: Path, series: Path | None, quiet: bool, as_json: bool, rerun_path: Path | None,
-          spawn: bool) -> None:
+          output: Path, series: Path | None, video: bool | None, video_camera: str | None, quiet: bool,
+          as_json: bool, rerun_path: Path | None, spawn: bool) -> None:
     """Execute the joint reference TRAJ with a controller in an environment and measure it.
 
     Without TRAJ the environment's own reference is tracked (BaxterTrack-v0: the circle).
     Metrics: tracking error per joint (max after the first 4 s, RMS), envelope violations,
     clipped torque share, peak torque, and the task's own numbers (poured share, ink error).
 
-    Reads: TRAJ (from retarget). Writes: OUTPUT (metrics.json), --series, --rerun.
+    Reads: TRAJ (from retarget). Writes: OUTPUT (metrics.json), --series, --rerun; --video:
+    OUTPUT's name with .mp4 (metrics.mp4), the episode filmed.
 
     \b
     Examples:
         baxter-lfd track traj.npz --env BaxterPour-v0 -o metrics.json
         baxter-lfd track --env BaxterTrack-v0 --payload 0.94 --controller no-nn -o circle.json
         baxter-lfd track --env BaxterTrack-v0 --payload 0.94 --actuation baxter -o circle-baxter.json
+        baxter-lfd track traj.npz --env BaxterPour-v0 --video --video-camera pour -o pour.json
     """
     from . import artifacts, stages
 
@@ -660,17 +709,36 @@ def track(traj_path: Path | None, env_id: str, controller: str, payload: float |
         if key == "payload_mass" and payload is not None:
             raise BadInput("give --payload or --env-option payload_mass, not both")
         options[key] = value
-    _check_paths([traj_path], [output, series, rerun_path])
+    mp4 = output.with_suffix(".mp4") if _want_video(video, video_camera, False, quiet) else None
+    _check_paths([traj_path], [output, series, rerun_path, mp4])
     if trajectory is not None and duration is not None and duration > trajectory.duration + stages.SETTLE_BOUND:
         raise BadInput(f"--duration {duration:g} s is longer than the episode (TRAJ lasts "
                        f"{trajectory.duration:.2f} s plus the task's settle time)")
+    film = None
+    if mp4 is not None:
+        from .video import EpisodeVideo, check_model_camera
+
+        if video_camera is not None:
+            check_model_camera(stages.robot_model(env_id), video_camera, env_id)
+        film = EpisodeVideo(mp4, camera=video_camera)
     reporter = _reporter(quiet)
     reporter.stage(f"track: {controller} on {env_id}")
     with _recording(rerun_path, spawn, f"track-{env_id}", quiet) as recording:
-        with reporter.progress("  tracking") as update:
-            result = stages.track(trajectory, env_id, controller=controller, payload=payload, env_options=options,
-                                  duration=duration, seed=seed, progress=update,
-                                  actuation=None if actuation == "ideal" else actuation, gains=gains)
+        try:
+            with reporter.progress("  tracking") as update:
+                result = stages.track(trajectory, env_id, controller=controller, payload=payload,
+                                      env_options=options, duration=duration, seed=seed, progress=update,
+                                      actuation=None if actuation == "ideal" else actuation, gains=gains,
+                                      video=film)
+            written = film.close() if film is not None else None
+        except BaseException:
+            if film is not None:
+                film.discard()
+            raise
+        if written is not None:
+            from .run import _log_video
+
+            _log_video(recording, controller, written, film.frame_times)
         recording.log_tracking(controller, result.to_dict())
         recording.log_scene(controller, stages.robot_model(env_id), result.to_dict())
     summary = {**artifacts.tracking_summary(result), "task_summary": result.task_summary}
@@ -679,8 +747,10 @@ def track(traj_path: Path | None, env_id: str, controller: str, payload: float |
     artifacts.write_json_atomic(output, summary)
     from .run import format_summary
 
-    _emit(as_json, {**summary, "output": str(output), "series": str(series) if series else None},
-          f"wrote {output}\n" + format_summary({"cases": {controller: summary}, "checks": []}))
+    video_note = f"\nwrote {written} ({film.n_frames} frames, camera {film.camera})" if written else ""
+    _emit(as_json, {**summary, "output": str(output), "series": str(series) if series else None,
+                    **({"video": str(written)} if written else {})},
+          f"wrote {output}{video_note}\n" + format_summary({"cases": {controller: summary}, "checks": []}))
     if not result.metrics.stable:
         raise RunFailed(f"{result.log.unstable}; {output} records the failed run")
 
@@ -696,15 +766,21 @@ def track(traj_path: Path | None, env_id: str, controller: str, payload: float |
 @click.option("--rerun", "rerun_path", type=click.Path(dir_okay=False, path_type=Path),
               help="Also copy the run's recording (run.rrd) to this file.")
 @click.option("--spawn", is_flag=True, help="Also open the rerun viewer, if one can start here.")
+@click.option("--connect", "connect_url", metavar="URL",
+              help="Also stream the recording to a rerun viewer elsewhere, e.g. "
+                   "rerun+http://HOST:9876/proxy (started there with `rerun`).")
+@video_options(default=RUN_VIDEO_DEFAULT, why="it adds ~17 % to a pour or drawing run, ~70 % to circle_payload")
 def run(scenario: str | None, runs_dir: Path, overrides: tuple[str, ...], quiet: bool, as_json: bool,
-        rerun_path: Path | None, spawn: bool) -> None:
+        rerun_path: Path | None, spawn: bool, connect_url: str | None, video: bool | None,
+        video_camera: str | None) -> None:
     """Run a scenario end to end: capture -> fit -> retarget -> track, and check the results.
 
     SCENARIO is a .toml file or the name of a bundled one (pour, pour_other_cup, pour_noisy, pour_baxter,
     pour_table_map, draw_sine, draw_noisy, draw_moved, circle_payload); default: pour. Every run
     gets its own directory RUNS_DIR/<name>-<time>/ with the demonstrations, the model, the
     trajectories, the tracking series, metrics.json, run.rrd and manifest.json (versions, seeds,
-    every parameter). Exit code 1 if a check of the scenario fails.
+    every parameter), and with --video each case filmed (video/<case>.mp4, also in run.rrd).
+    Exit code 1 if a check of the scenario fails.
 
     Reads: SCENARIO (scenarios/*.toml). Writes: RUNS_DIR/<name>-<time>/, --rerun.
 
@@ -712,6 +788,7 @@ def run(scenario: str | None, runs_dir: Path, overrides: tuple[str, ...], quiet:
     Examples:
         baxter-lfd run
         baxter-lfd run draw_sine --set capture.n_demos=3
+        baxter-lfd run pour --video --video-camera pour
     """
     from . import artifacts
     from .progress import Reporter
@@ -720,12 +797,17 @@ def run(scenario: str | None, runs_dir: Path, overrides: tuple[str, ...], quiet:
 
     path = find_scenario(scenario)
     config = load_scenario(path, overrides)
+    if connect_url is not None:
+        from .rerun_viewer import check_viewer_url
+
+        check_viewer_url(connect_url)
     _check_output_dir(runs_dir, "--runs-dir")
     _check_paths([path], [rerun_path])
+    filmed = _want_video(video, video_camera, RUN_VIDEO_DEFAULT, quiet)
     reporter = Reporter(quiet=quiet)
     reporter.stage(f"run: scenario {config['name']} ({path})")
     outcome = run_scenario(config, runs_dir, scenario_file=str(path), reporter=reporter, spawn=spawn,
-                           quiet=quiet)
+                           quiet=quiet, video=filmed, video_camera=video_camera, connect=connect_url)
     reporter.stage(f"done: {outcome['run_dir']}")
     run_dir = outcome["run_dir"]
     if rerun_path is not None:
@@ -824,7 +906,8 @@ def report(run_dir: Path, out_dir: Path | None, quiet: bool, as_json: bool, reru
 
     Figs. 6-8 (tracking: reference vs actual, errors in the envelope, NN torque and W_G
     norms), 10-11 (reproduction and generalisation) and 15 (drawing), as far as the run
-    has the data. Needs matplotlib:
+    has the data, and for a run filmed with --video a strip of five frames per case
+    (<case>_frames.png). Needs matplotlib:
 
     \b
         pip install 'baxter-lfd[plots]'
@@ -967,6 +1050,47 @@ def _in_callback(frame: Any) -> bool:
             return True
         frame = frame.f_back
     return False
+
+
+@cli.command(context_settings=CONTEXT)
+@click.argument("target", type=click.Path(path_type=Path), metavar="RUN_DIR|FILE.rrd")
+@click.option("--port", default=9876, show_default=True, type=click.IntRange(1, 65535),
+              help="Port of the gRPC server (a native viewer connects there).")
+@click.option("--web-port", default=9090, show_default=True, type=click.IntRange(1, 65535),
+              help="Port of the web viewer (open it in a browser).")
+@click.option("--bind", default="0.0.0.0", show_default=True, help="Address to listen on.")
+@click.option("--print-command", is_flag=True, help="Print the serving command instead of running it.")
+def view(target: Path, port: int, web_port: int, bind: str, print_command: bool) -> None:
+    """Serve a run's recording to viewers on other machines (rerun's web viewer and gRPC server).
+
+    On a headless machine: `baxter-lfd view runs/pour-<time>` serves RUN_DIR/run.rrd; open
+    http://HOST:WEB_PORT in a browser elsewhere (or `ssh -L 9090:localhost:9090 -L
+    9876:localhost:9876 HOST` and open http://localhost:9090), or connect a native viewer with
+    `rerun --connect rerun+http://HOST:PORT/proxy`. Ctrl-C stops serving. To stream a run live
+    instead, start `rerun` on the machine with the display and pass `run --connect
+    rerun+http://THAT-HOST:9876/proxy`.
+
+    Reads: RUN_DIR/run.rrd or FILE.rrd. Writes: nothing.
+    """
+    import shlex
+    import subprocess
+
+    from dmp_pipeline.errors import InvalidInputError
+
+    from .rerun_viewer import serve_command
+
+    rrd = target / "run.rrd" if target.is_dir() else target
+    if not rrd.is_file():
+        raise InvalidInputError(f"no recording at {rrd} (give a run directory or a .rrd file)")
+    command = serve_command(rrd, grpc_port=port, web_port=web_port, bind=bind)
+    if print_command:
+        click.echo(shlex.join(command))
+        return
+    click.echo(f"serving {rrd}: open http://<this host>:{web_port} in a browser, or `rerun --connect "
+               f"rerun+http://<this host>:{port}/proxy`; Ctrl-C stops", err=True)
+    code = subprocess.run(command, check=False).returncode
+    if code not in (0, -2, 130):
+        raise click.exceptions.Exit(1)
 
 
 def main(argv: Sequence[str] | None = None) -> None:

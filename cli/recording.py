@@ -28,16 +28,19 @@ warning on stderr (unless ``quiet=True``) and goes on without it.
 
 Timelines
 ---------
-* ``time`` (duration, s): demonstrations (from each demo's first sample), trajectories (from
-  0), tracking series (the episode's time ``t``) and scene samples (``scene_t``); also the
-  (phase, f) data, at ``u * duration_`` (the model's mean demonstration duration), i.e. where
-  a default-duration rollout meets that phase.
-* ``phase`` (a duration timeline: 1 "s" on its axis = a phase of 1, resolution 1e-9): the
-  (phase, f) data of the model, on the normalised time ``u = t / tau_s = -ln(zeta_3) / alpha1``
-  in [0, 1] (the GMM-DMP's default input coordinate, ``phase_coordinate="log"``; a
-  ``"linear"`` GMM's ellipses, fitted over zeta_3, are mapped onto u).
+Each timeline means one thing:
+
+* ``time`` (duration, s, never negative): demonstrations (from each demo's first sample),
+  trajectories (from 0), tracking series (the episode's time ``t``), scene samples
+  (``scene_t``) and the video frames.
+* ``phase`` (a sequence: tick k is the normalised time u = k / :data:`PHASE_TICKS`, u =
+  t / tau_s = -ln(zeta_3) / alpha1 in [0, 1]): the (phase, f) data of the model only (the
+  GMM-DMP's default input coordinate, ``phase_coordinate="log"``; a ``"linear"`` GMM's
+  ellipses, fitted over zeta_3, are mapped onto u; the parts of an ellipse outside [0, 1] are
+  not drawn).
+* ``event`` (a sequence): the text log of the stages (``log/stages``).
 * static: geometry, 3-D paths (tool path, ink, task-space demonstrations and trajectories),
-  series styles, texts.
+  series styles, texts, the recording's properties.
 
 Rates and cost: scalars are sent in columns (:func:`rerun.send_columns`, one call per
 entity), the scene's body poses too (``Transform3D`` columns, one call per moving body), at
@@ -60,10 +63,10 @@ in task space (m; 3-D paths logged) is its ``space``, never guessed from the nam
 |---|---|---|---|
 | `demos/<dof>/demo<i>` | Scalars | time | position of demonstration i (rad; task space: m) |
 | `demos/path` | LineStrips3D | static | task space, 3 DOF: the demonstrations' paths (m) |
-| `model/<dof>/data/demo<i>` | Scalars (points) | phase, time | forcing targets f of eq. (5), demonstration i |
-| `model/<dof>/components/<k>` | Scalars (2) | phase, time | GMM component k: 2-sigma ellipse, upper + lower half |
-| `model/<dof>/mean` | Scalars | phase, time | GMR mean of f (LWR-DMP: its forcing mean) |
-| `model/<dof>/band` | Scalars (2) | phase, time | GMR mean +2 sigma, -2 sigma (GMM-DMP only) |
+| `model/<dof>/data/demo<i>` | Scalars (points) | phase | forcing targets f of eq. (5), demonstration i |
+| `model/<dof>/components/<k>` | Scalars (2) | phase | GMM component k: 2-sigma ellipse, upper + lower half |
+| `model/<dof>/mean` | Scalars | phase | GMR mean of f (LWR-DMP: its forcing mean) |
+| `model/<dof>/band` | Scalars (2) | phase | GMR mean +2 sigma, -2 sigma (GMM-DMP only) |
 | `model/summary` | TextDocument | static | model kind, K per DOF |
 | `trajectories/<name>/q/<dof>` | Scalars | time | position (rad; task space: m) |
 | `trajectories/<name>/qd` | Scalars (n_dof) | time | velocities (rad/s; m/s) |
@@ -82,6 +85,10 @@ in task space (m; 3-D paths logged) is its ``space``, never guessed from the nam
 | `scene/<case>/tool` | Points3D | time | tool point at the scene samples (m) |
 | `scene/<case>/tool_path` | LineStrips3D | static | the whole tool path (m) |
 | `scene/<case>/ink` | LineStrips3D | static | the drawing's ink trace on the paper (m) |
+| `tracking/<case>/progress/<name>` | Scalars | time | the task's outcome so far: `poured` ... (shares) |
+| `log/stages` | TextLog | event | the stages, their timings and warnings (`log_event`) |
+| `__properties/run` | AnyValues | static | the run's metadata (`log_properties`: scenario, seed, checks...) |
+| `video/<case>` | AssetVideo, VideoFrameReference | static, time | the case filmed (``--video``) |
 | `text/<path>` | TextDocument | static | texts: the summary table, the scenario, ... |
 | `text/environments` | TextDocument | static | `log_environments`: Markdown table of environments (id, summary) |
 | `report/<path>` | EncodedImage | static | `log_image`: a PNG file, e.g. a figure of `baxter-lfd report` |
@@ -99,10 +106,14 @@ joint-coloured q; the envelope +-delta is red; the GMR mean is gold with a paler
 band; GMM components are light blue.
 
 Default blueprint (:meth:`RunRecording.send_blueprint`, also sent by ``close``): the 3-D scene
-of each case on the left (tabs), on the right tabs for the demonstrations and trajectories
-(one plot per DOF), the model (one (phase, f) plot per DOF), each tracking case (per joint:
-q against q_ref, and e with +-delta; plus the NN compensation, W-hat_G column norms and
-torques), the texts and the report figures; the time panel on the ``time`` timeline.
+of each case on the left (tabs); on the right, first the ``compare`` tab (each joint's error with
+every case overlaid in the cases' colours, :data:`CASE_COLORS`, at a fixed y-range that shows the
+errors after the first second, the first case's envelope as its own series; the task's progress
+over time; the summary table), then the demonstrations and trajectories (one plot per DOF), their
+velocities and accelerations, the model (one (phase, f) plot per DOF), each tracking case (per
+joint: q against q_ref, and e with +-delta; the NN compensation and W-hat_G column norms if the
+case learned, the torques, the tool position), the stage log, the texts and the report figures;
+the time panel on the ``time`` timeline.
 """
 
 from __future__ import annotations
@@ -124,7 +135,7 @@ from dmp_pipeline.demos import smoothing_summary
 from dmp_pipeline.models import GMMDMP, forcing_training_data
 
 from .rerun_geometry import geom_archetypes, object_name, rest_poses, visible_geoms_by_body, xyzw
-from .rerun_viewer import spawn_viewer
+from .rerun_viewer import check_viewer_url, spawn_viewer
 
 if TYPE_CHECKING:
     import mujoco
@@ -138,6 +149,11 @@ PALETTE: tuple[tuple[int, int, int], ...] = (
 #: Trajectories in the order they are logged.
 TRAJECTORY_COLORS: tuple[tuple[int, int, int], ...] = (
     (255, 200, 0), (0, 220, 220), (255, 80, 170), (120, 230, 90))
+#: Tracking cases (controllers) in the order they are logged: their error series and the
+#: comparison views (Dark2).
+CASE_COLORS: tuple[tuple[int, int, int], ...] = (
+    (27, 158, 119), (217, 95, 2), (117, 112, 179), (231, 41, 138), (102, 166, 30), (230, 171, 2),
+    (166, 118, 29), (102, 102, 102))
 REFERENCE_COLOR = (200, 200, 200)
 ENVELOPE_COLOR = (230, 40, 40)
 MEAN_COLOR = (255, 200, 0)
@@ -146,13 +162,18 @@ COMPONENT_COLOR = (120, 190, 255)
 TOOL_COLOR = (255, 140, 0)
 INK_COLOR = (20, 40, 170)
 
-#: Scene samples are logged at most this often (Hz).
+#: Scene samples are logged at least this often (Hz) while everything moves slowly...
 SCENE_MAX_RATE = 20.0
+#: ... and whenever a body has moved more than this (m) since the last logged sample (where
+#: the samples allow it: the pour's are recorded every 5 ms, :data:`cli.run.SCENE_EVERY_BY_TASK`).
+SCENE_MAX_STEP = 0.01
 #: Trajectories (rollouts at 1 kHz) are logged at most this often (Hz).
 TRAJECTORY_MAX_RATE = 250.0
 #: Points of a GMM component's ellipse half, and of the GMR mean and band.
 _ELLIPSE_POINTS = 48
 _GMR_POINTS = 200
+#: Largest number of points of a tool trail or reference path in the 3-D scene.
+TRAIL_POINTS = 200
 #: Ink points farther apart than this start a new stroke (m).
 _INK_STROKE_GAP = 0.005
 #: Height of the ink above the paper surface, against z-fighting (m).
@@ -168,6 +189,15 @@ def _warn(message: str) -> None:
 def _part(name: str) -> str:
     """``name`` as one entity-path part."""
     return rr.escape_entity_path_part(str(name))
+
+
+#: Ticks of the ``phase`` timeline per unit phase: a sequence timeline, tick k = phase k / 10,000.
+PHASE_TICKS = 10_000
+
+
+def _phase(u: np.ndarray) -> rr.TimeColumn:
+    """The ``phase`` sequence timeline at normalised times ``u`` in [0, 1] (tick = u x 10,000)."""
+    return rr.TimeColumn("phase", sequence=np.rint(np.asarray(u, dtype=float) * PHASE_TICKS).astype(np.int64))
 
 
 def _duration(name: str, seconds: np.ndarray) -> rr.TimeColumn:
@@ -202,6 +232,16 @@ def tracking_joint_keys(n: int) -> tuple[str, ...]:
 
 
 # ---------------------------------------------------------------------------------- model maths
+def _readable_range(t: np.ndarray, error: np.ndarray, settle: float = 1.0) -> tuple[float, ...]:
+    """Per joint, a y-range (rad) that shows the error after the first ``settle`` s: 1.25 x its
+    largest magnitude there (the whole run if shorter), at least 1 mrad."""
+    t = np.asarray(t, dtype=float)
+    error = np.asarray(error, dtype=float)
+    rows = t >= min(settle, float(t[-1]) / 2) if t.size else slice(None)
+    largest = np.nanmax(np.abs(error[rows]), axis=0) if error[rows].size else np.zeros(error.shape[1])
+    return tuple(float(max(1.25 * value, 1e-3)) if np.isfinite(value) else 1e-3 for value in largest)
+
+
 def ellipse_halves(mean: np.ndarray, covariance: np.ndarray, n_sigma: float = 2.0,
                    n_points: int = _ELLIPSE_POINTS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The ``n_sigma`` ellipse of a 2-D Gaussian (x, f) as two functions of x.
@@ -252,6 +292,25 @@ def decimation_stride(t: np.ndarray, max_rate: float) -> int:
         return 1
     step = float(np.median(np.diff(t)))
     return max(1, int(np.ceil((1.0 / max_rate) / step - 1e-6))) if step > 0 else 1
+
+
+def scene_rows(t: np.ndarray, body_pos: np.ndarray, max_rate: float,
+               max_step: float = SCENE_MAX_STEP) -> np.ndarray:
+    """Indices of the scene samples to log: at most ``max_rate`` Hz while the bodies move slowly,
+    and every sample at which some body has moved more than ``max_step`` m since the last one
+    kept (e.g. the spheres falling during a pour), so fast objects are followed; the first and
+    last samples always. ``t`` (S,) s, ``body_pos`` (S, nbody, 3) m."""
+    t = np.asarray(t, dtype=float)
+    if t.size < 3:
+        return np.arange(t.size)
+    period = 1.0 / max_rate if max_rate > 0 else 0.0
+    keep, last = [0], 0
+    for k in range(1, t.size - 1):
+        if t[k] - t[last] >= period - 1e-9 or np.max(np.abs(body_pos[k] - body_pos[last])) > max_step:
+            keep.append(k)
+            last = k
+    keep.append(t.size - 1)
+    return np.asarray(keep)
 
 
 def decimated_rows(t: np.ndarray, max_rate: float | None) -> np.ndarray:
@@ -312,6 +371,9 @@ class RunRecording:
         Shown by the viewer (e.g. the run directory's name).
     quiet : bool
         No warning on stderr when the viewer cannot start (the CLI's ``--quiet``).
+    connect : str, optional
+        Also stream to the viewer at this gRPC URL (``rerun+http://HOST:PORT/proxy``), e.g. one
+        running on another machine (``rerun --serve-web`` there, or ``baxter-lfd view``).
 
     Attributes
     ----------
@@ -325,7 +387,7 @@ class RunRecording:
 
     def __init__(self, path: str | os.PathLike | None = None, *, spawn: bool = False,
                  application_id: str = "baxter-lfd", recording_name: str | None = None,
-                 quiet: bool = False) -> None:
+                 quiet: bool = False, connect: str | None = None) -> None:
         self.path: Path | None = Path(path) if path is not None else None
         self.quiet = quiet
         self._file: AtomicFile | None = None
@@ -341,9 +403,11 @@ class RunRecording:
         self._paths3d: list[str] = []
         self._texts: list[str] = []
         self._images: list[str] = []
+        self._events = 0
+        self._videos: list[str] = []
         self._grpc = False
         self.log_seconds = 0.0                      # time spent in log_* (s), for reports
-        if self.path is None and not spawn:
+        if self.path is None and not spawn and connect is None:
             return
         rec = rr.RecordingStream(application_id)
         sinks: list[Any] = []
@@ -355,6 +419,9 @@ class RunRecording:
         url = spawn_viewer(rec, path=self.path, warn=self._viewer_warning) if spawn else None
         if url is not None:
             sinks.append(rr.GrpcSink(url))
+        if connect is not None:                          # a viewer elsewhere (--connect URL)
+            sinks.append(rr.GrpcSink(check_viewer_url(connect)))
+            url = connect
         if not sinks:                                   # spawn only, and no viewer: a no-op
             return
         self._rec = rec
@@ -472,12 +539,11 @@ class RunRecording:
             return
         start = time.perf_counter()
         keys = dof_keys(model.names_)
-        duration = float(model.duration_)
         for i, (u, f) in enumerate(forcing_data(model, demos)):
-            self._model_data(keys, i, u, f, duration)
+            self._model_data(keys, i, u, f)
         u = np.linspace(0.0, 1.0, _GMR_POINTS)
         mean, variance = model.forcing(np.exp(-model.alpha1 * u))
-        index = [_duration("phase", u), _duration("time", u * duration)]
+        index = [_phase(u)]
         is_gmm = isinstance(model, GMMDMP)
         for j, key in enumerate(keys):
             root = f"model/{_part(key)}"
@@ -488,15 +554,15 @@ class RunRecording:
                 self._scalars(f"{root}/band", index, np.column_stack([mean[:, j] + 2 * sigma,
                                                                       mean[:, j] - 2 * sigma]))
                 self._style(f"{root}/band", [BAND_COLOR] * 2, ["+2 sigma", "-2 sigma"], [1.0, 1.0])
-                self._model_components(root, model, j, duration)
+                self._model_components(root, model, j)
         self._rec.log("model/summary", rr.TextDocument(self._model_summary(model, keys),
                                                        media_type=rr.MediaType.MARKDOWN), static=True)
         self._model_dofs = keys
         self._timed(start)
 
-    def _model_data(self, keys: Sequence[str], i: int, u: np.ndarray, f: np.ndarray, duration: float) -> None:
+    def _model_data(self, keys: Sequence[str], i: int, u: np.ndarray, f: np.ndarray) -> None:
         """Forcing targets of demo ``i`` as points over phase u (T,), f (T, n_dof)."""
-        index = [_duration("phase", u), _duration("time", u * duration)]
+        index = [_phase(u)]
         color = PALETTE[i % len(PALETTE)]
         for j, key in enumerate(keys):
             entity = f"model/{_part(key)}/data/demo{i}"
@@ -504,19 +570,18 @@ class RunRecording:
             self._rec.log(entity, rr.SeriesPoints(colors=[color], names=[f"f demo {i}"], marker_sizes=[1.5]),
                           static=True)
 
-    def _model_components(self, root: str, model: GMMDMP, dof: int, duration: float) -> None:
+    def _model_components(self, root: str, model: GMMDMP, dof: int) -> None:
         """The 2-sigma ellipse of each GMM component of DOF ``dof`` as its upper and lower half."""
         for k, (mean, covariance) in enumerate(zip(model.means_[dof], model.covariances_[dof], strict=True)):
             x, upper, lower = ellipse_halves(mean, covariance)
             u = _to_normalised_time(model, x)
-            keep = np.isfinite(u)
+            keep = np.isfinite(u) & (u >= 0.0) & (u <= 1.0)         # the ellipse within the motion
             if keep.sum() < 2:
                 continue
             order = np.argsort(u[keep], kind="stable")
             u, upper, lower = u[keep][order], upper[keep][order], lower[keep][order]
             entity = f"{root}/components/{k}"
-            self._scalars(entity, [_duration("phase", u), _duration("time", u * duration)],
-                          np.column_stack([upper, lower]))
+            self._scalars(entity, [_phase(u)], np.column_stack([upper, lower]))
             weight = float(model.weights_[dof][k])
             self._style(entity, [COMPONENT_COLOR] * 2, [f"component {k} (w {weight:.2f})", f"component {k}"],
                         [1.0, 1.0])
@@ -581,7 +646,10 @@ class RunRecording:
         n = q.shape[1] if q is not None else np.asarray(series["error"]).shape[1]
         joints = tracking_joint_keys(n)
         colors = [PALETTE[j % len(PALETTE)] for j in range(n)]
-        logged: dict[str, Any] = {"joints": joints, "fields": [], "extra": []}
+        order = list(self._cases).index(case) if case in self._cases else len(self._cases)
+        case_color = CASE_COLORS[order % len(CASE_COLORS)]
+        logged: dict[str, Any] = {"joints": joints, "fields": [], "extra": [], "progress": [], "color": case_color,
+                                  "error_range": None}
         for field in ("q", "q_ref", "error"):
             if field not in series:
                 continue
@@ -589,18 +657,24 @@ class RunRecording:
             for j, joint in enumerate(joints):
                 entity = f"{root}/{_part(joint)}/{field}"
                 self._scalars(entity, index, values[:, j])
-                color = REFERENCE_COLOR if field == "q_ref" else colors[j]
-                label = {"q": f"q {joint}", "q_ref": f"q_ref {joint}", "error": f"e {joint}"}[field]
+                # the error in the case's colour: it is what the comparison views overlay
+                color = {"q_ref": REFERENCE_COLOR, "error": case_color}.get(field, colors[j])
+                label = {"q": f"q {joint} (rad)", "q_ref": f"q_ref {joint} (rad)",
+                         "error": f"e {joint} {case} (rad)"}[field]
                 self._style(entity, [color], [label], [1.0 if field == "q_ref" else 1.5])
             logged["fields"].append(field)
+            if field == "error":
+                logged["error_range"] = _readable_range(t, values)
         if "delta" in series:
             delta = np.asarray(series["delta"], dtype=float)
             self._scalars(f"{root}/envelope", index, np.column_stack([delta, -delta]))
             self._style(f"{root}/envelope", [ENVELOPE_COLOR] * 2, ["+delta", "-delta"], [1.5, 1.5])
             logged["envelope"] = True
-        for field, label in (("compensation", "NN"), ("w_g_column_norms", "|W_G|"), ("tau", "tau")):
+        for field, label in (("compensation", "NN (N·m)"), ("w_g_column_norms", "|W_G|"), ("tau", "tau (N·m)")):
             values = np.asarray(series.get(field, []), dtype=float)
             if values.ndim != 2 or values.shape[0] != t.size or not np.isfinite(values).any():
+                continue
+            if field != "tau" and not np.any(np.nan_to_num(values)):     # a case without learning: nothing to show
                 continue
             self._scalars(f"{root}/{field}", index, values)
             names = [f"{label} {joints[j]}" if values.shape[1] == n else f"{label} {j}"
@@ -610,8 +684,16 @@ class RunRecording:
         tool = np.asarray(series.get("tool_pos", []), dtype=float)
         if tool.ndim == 2 and tool.shape == (t.size, 3):
             self._scalars(f"{root}/tool_pos", index, tool)
-            self._style(f"{root}/tool_pos", PALETTE[:3], ["tool x", "tool y", "tool z"])
+            self._style(f"{root}/tool_pos", PALETTE[:3], ["tool x (m)", "tool y (m)", "tool z (m)"])
             logged["extra"].append("tool_pos")
+        for key in sorted(k for k in series if k.startswith("progress_")):
+            values = np.asarray(series[key], dtype=float).ravel()
+            if values.shape != t.shape:
+                continue
+            name = key[len("progress_"):]
+            self._scalars(f"{root}/progress/{_part(name)}", index, values)
+            self._style(f"{root}/progress/{_part(name)}", [case_color], [f"{name} {case}"], [2.0])
+            logged["progress"].append(name)
         self._cases[case] = logged
         self._timed(start)
 
@@ -634,13 +716,14 @@ class RunRecording:
             raise ValueError(f"log_scene({case!r}): body_pos has shape {body_pos.shape}, the model has "
                              f"{model.nbody} bodies: expected ({scene_t.size}, {model.nbody}, 3)")
         if scene_t.size:
-            keep = slice(None, None, decimation_stride(scene_t, max_rate))
+            keep = scene_rows(scene_t, body_pos, max_rate)
             scene_t, body_pos, body_quat = scene_t[keep], body_pos[keep], body_quat[keep]
         else:
             rest_pos, rest_quat = rest_poses(model)
             body_pos, body_quat = rest_pos[None], rest_quat[None]
         self._log_bodies(root, model, scene_t, body_pos, body_quat)
         self._log_tool(root, series, scene_t)
+        self._log_targets(root, model, series, body_pos)
         ink = series.get("ink")
         if ink is None:                                 # an evaluate_tracking result: in its task info
             ink = series.get("task_info", {}).get("ink")
@@ -673,17 +756,65 @@ class RunRecording:
                 self._rec.log(f"{entity}/{shape}", archetype, static=True)
 
     def _log_tool(self, root: str, series: Mapping[str, Any], scene_t: np.ndarray) -> None:
-        """The whole tool path (static) and the tool point at the scene samples."""
+        """The tool point at the scene samples and its trail so far (growing with time; the whole
+        path, static, where there are no scene samples)."""
         tool = np.asarray(series.get("tool_pos", []), dtype=float)
         if tool.ndim != 2 or tool.shape[0] < 1 or tool.shape[1] != 3:
             return
-        self._rec.log(f"{root}/tool_path", rr.LineStrips3D([tool], radii=0.001, colors=[TOOL_COLOR]), static=True)
         t = np.asarray(series.get("t", []), dtype=float)
-        if scene_t.size and t.size == tool.shape[0]:
-            at = np.column_stack([np.interp(scene_t, t, tool[:, k]) for k in range(3)])
-            rr.send_columns(f"{root}/tool", indexes=[_duration("time", scene_t)],
-                            columns=rr.Points3D.columns(positions=at), recording=self._rec)
-            self._rec.log(f"{root}/tool", rr.Points3D.from_fields(radii=0.008, colors=[TOOL_COLOR]), static=True)
+        if not (scene_t.size and t.size == tool.shape[0]):
+            self._rec.log(f"{root}/tool_path", rr.LineStrips3D([tool], radii=0.001, colors=[TOOL_COLOR]),
+                          static=True)
+            return
+        index = [_duration("time", scene_t)]
+        at = np.column_stack([np.interp(scene_t, t, tool[:, k]) for k in range(3)])
+        rr.send_columns(f"{root}/tool", indexes=index, columns=rr.Points3D.columns(positions=at),
+                        recording=self._rec)
+        self._rec.log(f"{root}/tool", rr.Points3D.from_fields(radii=0.008, colors=[TOOL_COLOR]), static=True)
+        # the trail up to each scene sample, at most TRAIL_POINTS points each (bounded size)
+        strips = []
+        for time_s in scene_t:
+            upto = tool[: max(int(np.searchsorted(t, time_s, side="right")), 1)]
+            step = max(1, int(np.ceil(len(upto) / TRAIL_POINTS)))
+            strips.append(np.vstack([upto[::step], upto[-1:]]))
+        rr.send_columns(f"{root}/tool_path", indexes=index,
+                        columns=rr.LineStrips3D.columns(strips=strips).partition([1] * len(strips)),
+                        recording=self._rec)
+        self._rec.log(f"{root}/tool_path", rr.LineStrips3D.from_fields(radii=0.001, colors=[TOOL_COLOR]),
+                      static=True)
+
+    def _log_targets(self, root: str, model: mujoco.MjModel, series: Mapping[str, Any],
+                     body_pos: np.ndarray) -> None:
+        """What the motion aims at, static: the reference tool path (forward kinematics of
+        ``q_ref``, grey), the circle of the tracking task, and a label on each cup (above its
+        position at the first scene sample, ``body_pos`` (S, nbody, 3) m)."""
+        import mujoco
+
+        from envs.robot import get_handles
+
+        q_ref = np.asarray(series.get("q_ref", []), dtype=float)
+        handles = get_handles(model)
+        if q_ref.ndim == 2 and q_ref.shape[0] and q_ref.shape[1] == len(handles.qpos_adr):
+            data = mujoco.MjData(model)
+            path = []
+            for q in q_ref[:: max(1, q_ref.shape[0] // (2 * TRAIL_POINTS))]:
+                data.qpos[handles.qpos_adr] = q
+                mujoco.mj_kinematics(model, data)
+                path.append(data.site_xpos[handles.tool_site_id].copy())
+            self._rec.log(f"{root}/reference_path", rr.LineStrips3D([np.array(path)], radii=0.0007,
+                                                                    colors=[REFERENCE_COLOR]), static=True)
+        if str(series.get("env_id", "")).endswith("BaxterTrack-v0"):
+            from envs.tasks.track import CIRCLE_PERIOD, circle_positions
+
+            circle = circle_positions(np.linspace(0.0, CIRCLE_PERIOD, 121))
+            self._rec.log(f"{root}/target", rr.LineStrips3D([circle], radii=0.0015, colors=[ENVELOPE_COLOR],
+                                                            labels=["target circle"]), static=True)
+        cups = [b for b in range(model.nbody) if (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "")
+                .startswith("cup")]
+        if cups:
+            names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) for b in cups]
+            self._rec.log(f"{root}/labels", rr.Points3D([body_pos[0, b] + (0.0, 0.0, 0.12) for b in cups],
+                                                        radii=0.0, labels=names, show_labels=True), static=True)
 
     # ------------------------------------------------------------------ texts
     def log_text(self, path: str, text: str, *, media_type: str = rr.MediaType.MARKDOWN) -> None:
@@ -709,6 +840,47 @@ class RunRecording:
         lines += [f"| {_markdown_cell(row.get('id', ''))} | {_markdown_cell(row.get('summary', ''))} |"
                   for row in rows]
         self.log_text("environments", "\n".join(lines))
+
+    # ------------------------------------------------------------------ video
+    def log_video(self, case: str, mp4_path: str | os.PathLike, frame_times_s: np.ndarray) -> None:
+        """A case's MP4 (:mod:`cli.video`) as a static :class:`rerun.AssetVideo` at
+        ``video/<case>`` with its frames on the ``time`` timeline (``frame_times_s`` (F,) s)."""
+        if self._rec is None:
+            return
+        from .video import log_video
+
+        start = time.perf_counter()
+        entity = f"video/{_part(case)}"
+        log_video(self._rec, entity, mp4_path, frame_times_s)
+        if entity not in self._videos:
+            self._videos.append(entity)
+        self._timed(start)
+
+    # ------------------------------------------------------------------ properties and events
+    def log_properties(self, properties: Mapping[str, Any]) -> None:
+        """The run's metadata as the recording's properties (rerun's ``send_property``, shown in
+        the viewer's recording panel): ``properties`` maps names to a str, number or bool (e.g.
+        scenario, seed, controllers, actuation, revision, passed, one entry per check); None
+        values are left out."""
+        if self._rec is None:
+            return
+        start = time.perf_counter()
+        values = {str(key): value for key, value in properties.items() if value is not None}
+        if values:
+            self._rec.send_property("run", rr.AnyValues(**values))
+        self._timed(start)
+
+    def log_event(self, text: str, *, level: str = "INFO") -> None:
+        """One line of the stages' text log (``log/stages``, on the ``event`` sequence timeline):
+        a stage, its timing or a warning (``level`` "INFO", "WARN" or "ERROR")."""
+        if self._rec is None:
+            return
+        start = time.perf_counter()
+        self._events += 1
+        self._rec.set_time("event", sequence=self._events)
+        self._rec.log("log/stages", rr.TextLog(text, level=level))
+        self._rec.reset_time()
+        self._timed(start)
 
     # ------------------------------------------------------------------ images
     def log_image(self, path: str, png_file: str | os.PathLike) -> None:
@@ -739,16 +911,30 @@ class RunRecording:
         tabs: list[Any] = []
         if self._demo_dofs or self._trajectories:
             tabs.append(self._demos_tab())
+        if self._trajectories:
+            tabs.append(rrb.Grid(*[rrb.Vertical(
+                rrb.TimeSeriesView(name=f"{name}: qd ({'m/s' if space == 'task' else 'rad/s'})",
+                                   origin=f"trajectories/{_part(name)}/qd"),
+                rrb.TimeSeriesView(name=f"{name}: qdd ({'m/s²' if space == 'task' else 'rad/s²'})",
+                                   origin=f"trajectories/{_part(name)}/qdd"), name=name)
+                for name, (_, space) in self._trajectories.items()], name="velocities"))
         if self._model_dofs:
             views = [rrb.TimeSeriesView(name=f"f {dof}", origin=f"model/{_part(dof)}") for dof in self._model_dofs]
             views.append(rrb.TextDocumentView(name="model", origin="model/summary"))
             tabs.append(rrb.Grid(*views, name="model (phase, f)"))
+        if self._cases:
+            tabs.insert(0, self._comparison_tab())
         tabs += [self._tracking_tab(case, logged) for case, logged in self._cases.items()]
-        tabs += [rrb.TextDocumentView(name=entity[len("text/"):], origin=entity) for entity in self._texts]
+        tabs += [rrb.TextDocumentView(name=entity[len("text/"):], origin=entity) for entity in self._texts
+                 if not (self._cases and entity == "text/summary")]          # the summary is on the first tab
+        if self._events:
+            tabs.append(rrb.TextLogView(name="log", origin="log"))
         if self._images:
             tabs.append(rrb.Tabs(*[rrb.Spatial2DView(name=entity[len("report/"):], origin=entity)
                                    for entity in self._images], name="report"))
-        scenes = [self._scene_view(case) for case in self._scenes]
+        scenes = [rrb.Spatial2DView(name=entity[len("video/"):] + " (video)", origin=entity)
+                  for entity in self._videos]
+        scenes += [self._scene_view(case) for case in self._scenes]
         if not scenes and self._paths3d:
             scenes.append(rrb.Spatial3DView(name="task space", origin="/", contents=list(self._paths3d)))
         parts: list[Any] = []
@@ -763,6 +949,43 @@ class RunRecording:
         else:
             layout = rrb.Horizontal(*parts, column_shares=[2, 3])
         return rrb.Blueprint(layout, rrb.TimePanel(timeline="time"), rrb.SelectionPanel(state="collapsed"))
+
+    def _comparison_tab(self) -> rrb.Grid:
+        """The first screen: each joint's error with every case overlaid (in the cases' colours,
+        a fixed y-range that shows the errors after the first second; the first case's envelope
+        a series of its own, to hide from the legend), the task's outcome over time and the
+        summary table."""
+        cases = list(self._cases.items())
+        joints: list[str] = []
+        for _, logged in cases:
+            joints += [joint for joint in logged["joints"] if joint not in joints]
+        views: list[Any] = []
+        envelope = next((f"tracking/{_part(case)}/envelope" for case, logged in cases if logged.get("envelope")),
+                        None)
+        for j, joint in enumerate(joints):
+            ranges = [logged["error_range"][j] for _, logged in cases
+                      if logged["error_range"] is not None and j < len(logged["error_range"])]
+            contents = [f"tracking/{_part(case)}/{_part(joint)}/error" for case, logged in cases
+                        if "error" in logged["fields"] and joint in logged["joints"]]
+            if not contents:
+                continue
+            if envelope is not None:
+                contents.append(envelope)
+            limit = max(ranges) if ranges else None
+            views.append(rrb.TimeSeriesView(
+                name=f"e {joint} (rad), all cases", origin="/", contents=contents,
+                axis_y=rrb.ScalarAxis(range=(-limit, limit)) if limit else None,
+                plot_legend=rrb.PlotLegend(corner="RightTop")))
+        names: list[str] = []
+        for _, logged in cases:
+            names += [name for name in logged["progress"] if name not in names]
+        views += [rrb.TimeSeriesView(name=f"task: {name} (share)", origin="/",
+                                     contents=[f"tracking/{_part(case)}/progress/{_part(name)}"
+                                               for case, logged in cases if name in logged["progress"]],
+                                     axis_y=rrb.ScalarAxis(range=(0.0, 1.0))) for name in names]
+        if "text/summary" in self._texts:
+            views.append(rrb.TextDocumentView(name="summary", origin="text/summary"))
+        return rrb.Grid(*views, name="compare", grid_columns=3)
 
     def _demos_tab(self) -> rrb.Grid:
         """One plot per DOF: the demonstrations and the trajectories' positions."""
@@ -792,11 +1015,14 @@ class RunRecording:
                 pair.append(rrb.TimeSeriesView(name=f"{joint}: e, ±delta", origin="/", contents=contents))
             if pair:
                 cells.append(rrb.Vertical(*pair, name=joint))
-        titles = {"compensation": "NN compensation (N·m)", "w_g_column_norms": "W_G column norms",
+        titles = {"compensation": "NN compensation (N·m)", "w_g_column_norms": "W_G column norms (-)",
                   "tau": "tau (N·m)", "tool_pos": "tool position (m)"}
-        extra = [rrb.TimeSeriesView(name=titles[field], origin=f"{root}/{field}") for field in logged["extra"]]
-        if extra:
-            cells.append(rrb.Vertical(*extra, name="torques"))
+        torques = [rrb.TimeSeriesView(name=titles[field], origin=f"{root}/{field}") for field in logged["extra"]
+                   if field != "tool_pos"]
+        if torques:
+            cells.append(rrb.Vertical(*torques, name="torques"))
+        if "tool_pos" in logged["extra"]:
+            cells.append(rrb.TimeSeriesView(name=titles["tool_pos"], origin=f"{root}/tool_pos"))
         return rrb.Grid(*cells, name=f"tracking {case}", grid_columns=4)
 
     def _scene_view(self, case: str) -> rrb.Spatial3DView:

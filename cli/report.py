@@ -29,6 +29,9 @@ file                            paper       content
                                             reproduction in the x-y plane; (b) the ink trace; (c) the
                                             deviation x - x_target(y) (mm) of each, mean distances to
                                             the target curve in the legends
+``<case>_frames.png``           -           filmed cases (``run --video``): :data:`STRIP_FRAMES`
+                                            frames of ``video/<case>.mp4`` side by side, from its
+                                            first frame to its last (:func:`video_strip`)
 =============================== =========== ========================================================
 
 ``baxter-lfd report SWEEP_DIR`` on a sweep over cup positions of the pour (``pour_table_map``)
@@ -694,6 +697,18 @@ def _task_space(run: RunContents, reproduction: Trajectory | None) -> Trajectory
     return reproduction if reproduction is not None and _is_task_space(run) and reproduction.n_dof == 3 else None
 
 
+#: Frames of a case's video in its strip (``<case>_frames.png``).
+STRIP_FRAMES = 5
+
+
+def video_strip(mp4_path: str | os.PathLike, png_path: str | os.PathLike, n_frames: int = STRIP_FRAMES) -> Path:
+    """``n_frames`` frames of a video, evenly spread from its first to its last, side by side in
+    one PNG (atomically; :mod:`cli.video`, no matplotlib needed). Returns ``png_path``."""
+    from .video import frame_strip, read_frames, write_png
+
+    return write_png(png_path, frame_strip(read_frames(mp4_path, check_int("n_frames", n_frames, minimum=1))))
+
+
 def make_report(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = None, *,
                 dpi: int = 110, progress: Callable[[int, int], None] | None = None) -> list[Path]:
     """Draw the paper's figures for a run directory (see the module docstring for the list).
@@ -737,16 +752,23 @@ def make_report(run_dir: str | os.PathLike, out_dir: str | os.PathLike | None = 
         target.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InvalidInputError(f"cannot create the report folder {target}: {exc.strerror or exc}") from None
-    for name, _ in plan:                       # every figure can be written, before drawing any
+    videos = _named_artifacts(run.path, run.manifest.get("artifacts", {}).get("videos"))
+    strips = [(f"{case}_frames.png", mp4) for case, mp4 in videos.items()]
+    for name, _ in [*plan, *strips]:           # every figure can be written, before drawing any
         output_path(target / name)
     written = []
+    total = len(plan) + len(strips)
     for name, build in plan:
         fig = build()
         path = target / name
         _save_png_atomic(fig, path, int(dpi))
         written.append(path)
         if progress is not None:
-            progress(len(written), len(plan))
+            progress(len(written), total)
+    for name, mp4 in strips:
+        written.append(video_strip(mp4, target / name))
+        if progress is not None:
+            progress(len(written), total)
     return written
 
 

@@ -19,10 +19,40 @@ from pathlib import Path
 
 import rerun as rr
 
-__all__ = ["VIEWER_PORT", "display_available", "port_open", "spawn_viewer", "viewer_executable"]
+__all__ = ["VIEWER_PORT", "WEB_VIEWER_PORT", "check_viewer_url", "display_available", "port_open", "serve_command",
+           "spawn_viewer", "viewer_executable"]
 
 #: Default viewer port of ``rerun`` (``--spawn``).
 VIEWER_PORT = 9876
+#: Default port of the web viewer (``baxter-lfd view``).
+WEB_VIEWER_PORT = 9090
+
+
+def check_viewer_url(url: str) -> str:
+    """``url`` if it is a rerun gRPC URL (``rerun+http(s)://HOST:PORT/proxy``), else
+    :class:`dmp_pipeline.InvalidInputError` naming the expected form."""
+    from dmp_pipeline.errors import InvalidInputError
+
+    text = str(url)
+    if not (text.startswith(("rerun+http://", "rerun+https://", "rerun://")) and "/proxy" in text):
+        raise InvalidInputError(f"a viewer URL looks like rerun+http://HOST:{VIEWER_PORT}/proxy, got {text!r}")
+    return text
+
+
+def serve_command(rrd: Path, *, grpc_port: int = VIEWER_PORT, web_port: int = WEB_VIEWER_PORT,
+                  bind: str = "0.0.0.0") -> list[str]:
+    """The command that serves ``rrd`` to browsers on other machines: rerun's own executable hosting
+    its web viewer and a gRPC server (``--serve-web``) on the given ports, listening on ``bind``
+    (open ``http://HOST:web_port`` in a browser; a native viewer connects with ``rerun --connect
+    rerun+http://HOST:grpc_port/proxy``).
+    :class:`dmp_pipeline.InvalidInputError` if the executable is missing."""
+    from dmp_pipeline.errors import InvalidInputError
+
+    executable = viewer_executable()
+    if executable is None:
+        raise InvalidInputError("the rerun executable was not found (pip install rerun-sdk)")
+    return [executable, "--serve-web", "--bind", bind, "--port", str(int(grpc_port)),
+            "--web-viewer-port", str(int(web_port)), str(rrd)]
 
 
 def display_available() -> bool:

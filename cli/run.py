@@ -15,6 +15,7 @@ import os
 import platform
 import subprocess
 import sys
+import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -32,6 +33,9 @@ PACKAGES = ("baxter-lfd", "numpy", "scipy", "mujoco", "gymnasium", "numba", "cli
 #: 20 Hz plays back smoothly, and a 20 s run's 400 samples keep logging at about 1.5 % of the
 #: run (benchmarks/bench_recording.py).
 SCENE_EVERY = 0.05
+#: Tasks whose scene moves fast (the pour's falling spheres: up to 9 cm in 50 ms) are sampled more
+#: often (s); the recording then logs the samples where something moved (cli.recording.scene_rows).
+SCENE_EVERY_BY_TASK = {"pour": 0.005}
 
 
 def package_versions() -> dict[str, str | None]:
@@ -102,9 +106,10 @@ def evaluate_checks(case: Mapping[str, Any], result: Any,
     return out
 
 
-def preflight(scenario: Mapping[str, Any], source: str) -> None:
+def preflight(scenario: Mapping[str, Any], source: str, video_camera: str | None = None) -> None:
     """Check every case's environment options by a reset of its environment, before any
-    expensive stage runs. Raises :class:`cli.scenario.ScenarioError` naming the key."""
+    expensive stage runs. Raises :class:`cli.scenario.ScenarioError` naming the key, and
+    :class:`cli.video.VideoError` if a case's environment has no camera ``video_camera``."""
     import gymnasium as gym
 
     import envs  # noqa: F401  (registers the environments)
@@ -125,6 +130,10 @@ def preflight(scenario: Mapping[str, Any], source: str) -> None:
                 env.reset(seed=0, options=options)
             except InvalidInputError as exc:
                 raise ScenarioError(f"{source}: cases[{index}].env_options: {exc}") from None
+            if video_camera is not None:
+                from .video import check_camera
+
+                check_camera(env, video_camera)
     finally:
         for env in made.values():
             env.close()
@@ -158,7 +167,7 @@ class _Manifest:
         if name is None:
             self.data["artifacts"][kind] = relpath
         else:
-            self.data["artifacts"][kind][name] = relpath
+            self.data["artifacts"].setdefault(kind, {})[name] = relpath
         self.write()
 
     def drop_missing(self, directory: Path) -> None:
@@ -183,30 +192,53 @@ class _Manifest:
 def run_scenario(scenario: Mapping[str, Any], runs_dir: str | os.PathLike = "runs", *,
                  scenario_file: str | None = None, reporter: Reporter | None = None,
                  spawn: bool = False, run_dir: str | os.PathLike | None = None,
-                 quiet: bool = False) -> dict[str, Any]:
+                 quiet: bool = False, video: bool = False, video_camera: str | None = None,
+                 connect: str | None = None) -> dict[str, Any]:
     """Run a validated scenario; returns ``{"run_dir", "metrics", "passed"}``.
 
     Writes into a new directory under ``runs_dir`` (or into ``run_dir``, created if needed).
+    ``video``: also film every tracking case into ``video/<case>.mp4`` (:mod:`cli.video`; from
+    ``video_camera``, default each task's own camera), listed in the manifest's
+    ``artifacts["videos"]`` and logged into the recording; the caller checks first that videos
+    can be made here (:func:`cli.video.video_unavailable`).
     On an error the manifest's status becomes ``"failed"`` (with the message) and the error
     is raised again; files already written stay complete (each is written atomically).
     """
     from .recording import RunRecording
 
     reporter = reporter or Silent()
-    preflight(scenario, scenario_file or "<scenario>")
+    started = time.perf_counter()
+    preflight(scenario, scenario_file or "<scenario>", video_camera if video else None)
     directory = Path(run_dir) if run_dir is not None else new_run_dir(runs_dir, scenario["name"])
     directory.mkdir(parents=True, exist_ok=True)
     manifest = _Manifest(directory, scenario, scenario_file)
+    if video:
+        from . import video as video_module
+
+        manifest.data["video"] = {"fps": video_module.DEFAULT_FPS, "size": list(video_module.DEFAULT_SIZE),
+                                  "cameras": {}}
+        manifest.write()
     metrics: dict[str, Any] = {"scenario": scenario["name"], "task": scenario["task"], "cases": {}, "checks": []}
     try:
+        # one application id per run kind (task): rerun keeps a blueprint per application id, so
+        # a pour run and a circle run opened together keep their own layouts
         with RunRecording(directory / artifacts.RECORDING, spawn=spawn, recording_name=directory.name,
-                          quiet=quiet) as recording:
+                          application_id=f"baxter-lfd-{scenario['task']}", quiet=quiet,
+                          connect=connect) as recording:
             manifest.add("recording", None, artifacts.RECORDING)
-            _run(scenario, directory, manifest, metrics, recording, reporter, scenario_file)
-            recording.log_text("summary", format_summary(metrics))
+            logged_stages = _LoggedStages(reporter, recording)
+            _run(scenario, directory, manifest, metrics, recording, logged_stages, scenario_file,
+                 video=video, video_camera=video_camera)
+            logged_stages.finish()
+            passed = (all(check["passed"] for check in metrics["checks"])
+                      and not any(case.get("unstable") for case in metrics["cases"].values()))
+            recording.log_text("summary", format_summary_markdown(metrics))
+            recording.log_properties(run_properties(scenario, metrics, manifest.data, passed))
+            recording.log_event(f"done in {time.perf_counter() - started:.1f} s: "
+                                f"{'all checks pass' if passed else 'a check FAILED'}",
+                                level="INFO" if passed else "WARN")
             recording.send_blueprint()
-        metrics["passed"] = (all(check["passed"] for check in metrics["checks"])
-                             and not any(case.get("unstable") for case in metrics["cases"].values()))
+        metrics["passed"] = passed
         artifacts.write_json_atomic(directory / artifacts.METRICS, metrics)
         manifest.add("metrics", None, artifacts.METRICS)
         manifest.finish("complete", passed=metrics["passed"])
@@ -218,7 +250,8 @@ def run_scenario(scenario: Mapping[str, Any], runs_dir: str | os.PathLike = "run
 
 
 def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metrics: dict[str, Any],
-         recording: Any, reporter: Reporter, scenario_file: str | None) -> None:
+         recording: Any, reporter: Reporter, scenario_file: str | None, *, video: bool = False,
+         video_camera: str | None = None) -> None:
     seed = scenario["seed"]
     where = f"{scenario_file}: " if scenario_file else ""
     references: dict[str, stages.Reference] = {}
@@ -274,12 +307,29 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
         reference = references.get(case["trajectory"])
         label = f"track: {case['name']} ({case['controller']} on {case['env']}, {case['trajectory']})"
         reporter.stage(label)
-        with reporter.progress(f"  {case['name']}") as update:
-            result = _in_stage(f"{where}cases[{index}]", stages.track, reference.joint if reference else None,
-                               case["env"], controller=case["controller"], payload=case.get("payload"),
-                               env_options=case["env_options"], duration=case.get("duration"),
-                               actuation=case.get("actuation"), gains=case.get("gains", "auto"),
-                               seed=seed, scene_every=SCENE_EVERY, progress=update)
+        film = None
+        if video:
+            from .video import EpisodeVideo
+
+            (directory / artifacts.VIDEO).mkdir(exist_ok=True)
+            film = EpisodeVideo(directory / artifacts.video_path(case["name"]), camera=video_camera)
+        try:
+            with reporter.progress(f"  {case['name']}") as update:
+                result = _in_stage(f"{where}cases[{index}]", stages.track, reference.joint if reference else None,
+                                   case["env"], controller=case["controller"], payload=case.get("payload"),
+                                   env_options=case["env_options"], duration=case.get("duration"),
+                                   actuation=case.get("actuation"), gains=case.get("gains", "auto"),
+                                   seed=seed, scene_every=SCENE_EVERY_BY_TASK.get(scenario["task"], SCENE_EVERY),
+                                   progress=update, video=film)
+            mp4 = film.close() if film is not None else None
+        except BaseException:
+            if film is not None:
+                film.discard()
+            raise
+        if mp4 is not None:
+            manifest.data["video"]["cameras"][case["name"]] = film.camera
+            manifest.add("videos", case["name"], artifacts.video_path(case["name"]))
+            _log_video(recording, case["name"], mp4, film.frame_times)
         relpath = f"{artifacts.TRACKING}/{case['name']}.npz"
         artifacts.save_tracking(directory / relpath, result)
         manifest.add("tracking", case["name"], relpath)
@@ -288,6 +338,57 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
         metrics["cases"][case["name"]] = {**artifacts.tracking_summary(result),
                                           "trajectory": case["trajectory"], "task_summary": result.task_summary}
         metrics["checks"] += evaluate_checks(case, result, demo_stats)
+
+
+class _LoggedStages:
+    """The command's reporter, whose stage lines also go to the recording's text log
+    (``log/stages``) with the time the previous stage took; everything else is the reporter's."""
+
+    def __init__(self, reporter: Reporter, recording: Any) -> None:
+        self._reporter, self._recording = reporter, recording
+        self._label: str | None = None
+        self._start = time.perf_counter()
+
+    def stage(self, label: str) -> None:
+        """Report ``label`` and log the previous stage with its duration."""
+        self._finish()
+        self._label, self._start = label, time.perf_counter()
+        self._reporter.stage(label)
+
+    def _finish(self) -> None:
+        if self._label is not None:
+            self._recording.log_event(f"{self._label} ({time.perf_counter() - self._start:.2f} s)")
+            self._label = None
+
+    def finish(self) -> None:
+        """Log the last stage's line (with its time)."""
+        self._finish()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._reporter, name)
+
+
+def run_properties(scenario: Mapping[str, Any], metrics: Mapping[str, Any], manifest: Mapping[str, Any],
+                   passed: bool) -> dict[str, Any]:
+    """The run's metadata for the recording's properties: scenario, task, seed, the cases with
+    their controllers and actuation, the source revision and package version, pass/fail and
+    each check (``check <case>.<name>``: "pass"/"FAIL", its value and threshold)."""
+    cases = scenario.get("cases", [])
+    properties: dict[str, Any] = {
+        "scenario": scenario.get("name"), "task": scenario.get("task"), "seed": scenario.get("seed"),
+        "cases": ", ".join(f"{case['name']} ({case['controller']})" for case in cases),
+        "actuation": ", ".join(sorted({str(case.get("actuation") or "ideal") for case in cases})),
+        "revision": manifest.get("source_revision"),
+        "version": (manifest.get("packages") or {}).get("baxter-lfd"), "passed": bool(passed)}
+    for check in metrics.get("checks", []):
+        properties[f"check {check['case']}.{check['check']}"] = (
+            f"{'pass' if check['passed'] else 'FAIL'}: {check['value']:.4g} vs {check['threshold']:.4g}")
+    return properties
+
+
+def _log_video(recording: Any, case: str, mp4: Path, frame_times: np.ndarray) -> None:
+    """The case's video into the recording (:meth:`cli.recording.RunRecording.log_video`)."""
+    recording.log_video(case, mp4, frame_times)
 
 
 def _describe(kwargs: Mapping[str, Any]) -> str:
@@ -331,6 +432,19 @@ def summary_rows(metrics: Mapping[str, Any]) -> list[list[str]]:
                      str(case["envelope_violations"]), _percent(case["clipped_torque_fraction"]),
                      task_text, check_text])
     return rows
+
+
+def format_summary_markdown(metrics: Mapping[str, Any]) -> str:
+    """The summary table as a Markdown table (rendered by rerun's text view), with the fit and
+    each check as list items underneath."""
+    rows = summary_rows(metrics)
+    cells = [[cell.replace("|", "\\|") for cell in row] for row in rows]
+    lines = ["| " + " | ".join(cells[0]) + " |", "|" + "---|" * len(cells[0])]
+    lines += ["| " + " | ".join(row) + " |" for row in cells[1:]]
+    extra = format_summary(metrics).splitlines()[len(rows) + 1:]
+    if extra:
+        lines += [""] + [f"- {line}" for line in extra]
+    return "\n".join(lines)
 
 
 def format_summary(metrics: Mapping[str, Any]) -> str:

@@ -35,6 +35,8 @@ if TYPE_CHECKING:
     from envs.evaluate import TrackingResult
     from envs.tasks.draw import PlanarMove
 
+    from .video import EpisodeVideo
+
 #: Sample interval of generated trajectories (s): the environments' 1 kHz control step.
 TRAJECTORY_DT = 0.001
 #: Upper bound added to a trajectory's duration for a closed-loop run (s); the environment
@@ -541,7 +543,8 @@ def check_env_id(env_id: object) -> str:
 def track(trajectory: Trajectory | None, env_id: str, *, controller: str = "rbfnn", payload: float | None = None,
           env_options: Mapping[str, Any] | None = None, duration: float | None = None, seed: int = 0,
           scene_every: float | None = 0.05, actuation: str | Mapping[str, Any] | None = None,
-          gains: str = "auto", progress: Callable[[int, int], None] | None = None) -> TrackingResult:
+          gains: str = "auto", progress: Callable[[int, int], None] | None = None,
+          video: EpisodeVideo | None = None) -> TrackingResult:
     """Execute a joint reference with a controller in an environment and measure it.
 
     ``actuation`` (a preset name such as ``"baxter"`` or a dict of
@@ -554,6 +557,11 @@ def track(trajectory: Trajectory | None, env_id: str, *, controller: str = "rbfn
     (the reference plus the task's settle time) unless ``duration`` is shorter. Returns
     :func:`envs.evaluate.evaluate_tracking`'s :class:`~envs.evaluate.TrackingResult` (with the
     task's own outcome: poured share, ink error, drawn jerk).
+
+    ``video`` (a :class:`cli.video.EpisodeVideo`) films the episode: the environment is made to
+    render (its :meth:`~cli.video.EpisodeVideo.env_kwargs`) and the video is the episode's
+    ``step_hook``; the caller closes it (the MP4 is written then). Rendering changes nothing in
+    the simulation: the result is the same with and without a video.
     """
     from envs.evaluate import evaluate_tracking
 
@@ -573,9 +581,12 @@ def track(trajectory: Trajectory | None, env_id: str, *, controller: str = "rbfn
         duration = limit if duration is None else min(float(duration), limit)
     elif duration is None:
         duration = OWN_REFERENCE_DURATION
+    env_kwargs = {"actuation": actuation} if actuation is not None else {}
+    if video is not None:
+        env_kwargs.update(video.env_kwargs())
     return evaluate_tracking(env_id, "rbfnn" if controller is None else controller, duration=duration,
                              seed=seed, env_options=options, scene_every=scene_every, progress=progress,
-                             env_kwargs={"actuation": actuation} if actuation is not None else None, gains=gains)
+                             env_kwargs=env_kwargs or None, gains=gains, step_hook=video)
 
 
 def demo_draw_statistics(demos: DemoSet) -> dict[str, float]:

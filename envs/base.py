@@ -716,8 +716,13 @@ class BaxterEnv(gym.Env):
 
     # ------------------------------------------------------------------ measurements (episode runners)
     def record_sample(self) -> dict[str, np.ndarray]:
-        """Series an episode runner records with the joint data: ``tool_pos`` (3,) m, base frame."""
-        return {"tool_pos": self.physics.tool_position()}
+        """Series an episode runner records with the joint data: ``tool_pos`` (3,) m, base frame,
+        and the task's progress, ``progress_<name>`` (a float each, :meth:`Task.progress`: e.g.
+        the poured share), so a recording can show the task's outcome over time."""
+        sample = {"tool_pos": self.physics.tool_position()}
+        for name, value in self.task.progress(self.physics).items():
+            sample[f"progress_{name}"] = float(value)
+        return sample
 
     def scene_sample(self) -> tuple[np.ndarray, np.ndarray]:
         """Every body's position (nbody, 3) m and orientation (nbody, 4) w x y z, for a 3-D replay."""

@@ -45,7 +45,8 @@ def run_episode(env: gym.Env, controller: Any, *, seed: int | None = None,
                 options: Mapping[str, Any] | None = None, max_steps: int | None = None,
                 record_every: float = 0.01, scene_every: float | None = None,
                 progress: Callable[[int, int], None] | None = None,
-                blas_threads: int | None = 1) -> EpisodeLog:
+                blas_threads: int | None = 1,
+                step_hook: Callable[[gym.Env, int, float], None] | None = None) -> EpisodeLog:
     """Reset ``env`` and run ``controller`` on it until the episode ends or ``max_steps``.
 
     Parameters
@@ -69,6 +70,12 @@ def run_episode(env: gym.Env, controller: Any, *, seed: int | None = None,
         BLAS threads during the loop (threadpoolctl; None leaves the pools alone). The adaptive
         controller no longer calls BLAS (its products are compiled loops); a controller or
         environment that makes small BLAS calls is still slowed by a busy thread pool.
+    step_hook : callable, optional
+        ``step_hook(env, k, t)`` whenever the simulation holds the state of step ``k`` (time
+        ``t = k * dt`` s): after the reset (k = 0), after every step, and so once more after the
+        last one (k = the steps done); e.g. to render frames (:meth:`env.render`). It must not
+        change the simulation; its time is not counted in the log's ``wall_time``. Default
+        None: nothing is called (the loop is unchanged).
     """
     unwrapped = env.unwrapped
     obs, _ = env.reset(seed=seed, options=dict(options) if options else None)
@@ -100,9 +107,14 @@ def run_episode(env: gym.Env, controller: Any, *, seed: int | None = None,
     scene: dict[str, list] = {"t": [], "pos": [], "quat": []}
     done, terminated, truncated, unstable = n_steps, False, False, None
     blas = threadpool_limits(blas_threads, user_api="blas") if blas_threads else contextlib.nullcontext()
+    hooked = 0.0                             # time spent in step_hook (s), not the loop's
     start = time.perf_counter()
     with blas:
         for k in range(n_steps):
+            if step_hook is not None:
+                hooked -= time.perf_counter()
+                step_hook(env, k, k * dt)
+                hooked += time.perf_counter()
             errors[k] = (true_qpos() if sensed else obs["qpos"]) - obs["q_ref"]
             tau = controller.step(obs)
             torques[k] = tau
@@ -132,7 +144,11 @@ def run_episode(env: gym.Env, controller: Any, *, seed: int | None = None,
             if terminated or truncated:
                 done = k + 1
                 break
-    wall = time.perf_counter() - start
+        if step_hook is not None:
+            hooked -= time.perf_counter()
+            step_hook(env, done, done * dt)
+            hooked += time.perf_counter()
+    wall = time.perf_counter() - start - hooked
     errors[done] = (true_qpos() if sensed else obs["qpos"]) - obs["q_ref"]
     if progress is not None:
         progress(n_steps, n_steps)

@@ -94,7 +94,8 @@ class TrackingResult:
 
     def series(self) -> dict[str, np.ndarray]:
         """The recorded time series by :data:`SERIES_KEYS` (compensation and W_G norms are NaN
-        for a controller without NN; body poses empty without scene recording)."""
+        for a controller without NN; body poses empty without scene recording), and the task's
+        progress ``progress_<name>`` (T,) where the task reports one (:meth:`Task.progress`)."""
         log = self.log
         n, rows = log.n_joints, len(log.t)
         nan = np.full((rows, n), np.nan)
@@ -105,6 +106,8 @@ class TrackingResult:
             "compensation": log.compensation if log.compensation is not None else nan,
             "w_g_column_norms": log.w_g_column_norms if log.w_g_column_norms is not None else nan,
             "tool_pos": tool, "scene_t": log.scene_t, "body_pos": log.body_pos, "body_quat": log.body_quat,
+            **{key: np.asarray(value, dtype=float) for key, value in log.extras.items()
+               if key.startswith("progress_")},
         }
 
     def summary(self) -> dict[str, Any]:
@@ -145,7 +148,8 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
                       env_kwargs: Mapping[str, Any] | None = None,
                       controller_kwargs: Mapping[str, Any] | None = None, scene_every: float | None = None,
                       progress: Callable[[int, int], None] | None = None,
-                      blas_threads: int | None = 1, gains: str = "auto") -> TrackingResult:
+                      blas_threads: int | None = 1, gains: str = "auto",
+                      step_hook: Callable[[gym.Env, int, float], None] | None = None) -> TrackingResult:
     """Build, run and measure one closed-loop episode.
 
     Parameters
@@ -165,8 +169,8 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
         ``reset(options=...)``, e.g. ``{"payload_mass": 1.5}``.
     transient, band :
         See :func:`dmp_pipeline.control.tracking_metrics` (s, rad).
-    record_every, scene_every, progress, blas_threads :
-        See :func:`envs.episode.run_episode`.
+    record_every, scene_every, progress, blas_threads, step_hook :
+        See :func:`envs.episode.run_episode` (``step_hook``: e.g. a video recorder's frames).
     env_kwargs, controller_kwargs : dict, optional
         Extra ``gym.make`` and controller constructor arguments, e.g. ``env_kwargs={"actuation":
         "baxter"}`` (:mod:`envs.robot.actuation`).
@@ -195,7 +199,7 @@ def evaluate_tracking(env_id: str = "BaxterTrack-v0", controller: str | object =
             name, ctrl = type(controller).__name__, controller
         log = run_episode(env, ctrl, seed=seed, options=env_options, max_steps=int(round(duration / dt)),
                           record_every=record_every, scene_every=scene_every, progress=progress,
-                          blas_threads=blas_threads)
+                          blas_threads=blas_threads, step_hook=step_hook)
         adaptive = log.adaptive
         envelope = ctrl.envelope_ if isinstance(ctrl, AdaptiveNeuralController) else Envelope()
         outcome = unwrapped.episode_outcome(log) if hasattr(unwrapped, "episode_outcome") else {}

@@ -52,7 +52,8 @@ def column(chunks: list, component: str, timeline: str | None = "time") -> tuple
         elif timeline not in batch.schema.names:
             continue
         else:
-            times.append(batch.column(timeline).cast(pa.int64()).to_numpy() / 1e9)
+            ticks = recording_module.PHASE_TICKS if timeline == "phase" else 1e9   # phase: a sequence
+            times.append(batch.column(timeline).cast(pa.int64()).to_numpy() / ticks)
         cells = batch.column(component)
         flat = cells.flatten()
         while pa.types.is_list(flat.type) or pa.types.is_fixed_size_list(flat.type):
@@ -176,13 +177,13 @@ def test_model_mean_band_and_data(chunks, run_files):
     model, demos = run_files["model"], run_files["demos"]
     u, mean = column(chunks["model/s1/mean"], "Scalars:scalars", timeline="phase")
     grid = np.linspace(0.0, 1.0, u.size)
-    np.testing.assert_allclose(u, grid, atol=1e-9)                       # a duration timeline: 1 ns steps
+    np.testing.assert_allclose(u, grid, atol=0.5 / recording_module.PHASE_TICKS)   # a sequence of 1e-4 ticks
     expected, variance = model.forcing(np.exp(-model.alpha1 * grid))
     np.testing.assert_allclose(mean[:, 0], expected[:, 1], rtol=1e-12, atol=1e-12)
     _, band = column(chunks["model/s1/band"], "Scalars:scalars", timeline="phase")
     np.testing.assert_allclose(band[:, 0] - band[:, 1], 4 * np.sqrt(variance[:, 1]), rtol=1e-9, atol=1e-12)
-    t, _ = column(chunks["model/s1/mean"], "Scalars:scalars", timeline="time")
-    np.testing.assert_allclose(t, u * model.duration_, atol=1e-8)
+    # the model's data is on its own timeline only (issue 15): not on the episode's time
+    assert all("time" not in chunk.to_record_batch().schema.names for chunk in chunks["model/s1/mean"])
     u0, data = column(chunks["model/s1/data/demo0"], "Scalars:scalars", timeline="phase")
     assert data.shape[0] == demos.times[0].size
     assert u0[0] == 0.0 and abs(u0[-1] - 1.0) < 1e-8
@@ -339,6 +340,7 @@ def test_linear_phase_gmm_components_map_onto_u(small_demos, tmp_path):
     found = read_chunks(path)
     u, halves = column(found["model/joint0/components/0"], "Scalars:scalars", timeline="phase")
     assert halves.shape == (u.size, 2) and np.all(np.diff(u) >= 0) and np.all(halves[:, 0] >= halves[:, 1] - 1e-9)
+    assert u.min() >= 0.0 and u.max() <= 1.0                             # no negative phases
 
 
 # ---------------------------------------------------------------------------------- pure helpers

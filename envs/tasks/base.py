@@ -216,6 +216,11 @@ class Task:
         (scalars, the same keys at every step, in ``info``). Default: 0 and no terms."""
         return 0.0, {}
 
+    def progress(self, physics: BaxterPhysics) -> dict[str, float]:
+        """The task's outcome so far, a few named floats with their unit in the name where they
+        have one (recorded with an episode's series, e.g. ``{"poured": 0.4}``); default none."""
+        return {}
+
     def success(self, physics: BaxterPhysics) -> bool:
         """``info["is_success"]`` after a control step: whether the task is achieved now."""
         return False

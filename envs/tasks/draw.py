@@ -898,6 +898,11 @@ class DrawTask(Task):
         self._contact_sum = self._press_sum = 0.0
         return float(sum(terms.values())), terms
 
+    def progress(self, physics: BaxterPhysics) -> dict[str, float]:
+        """The target's ``coverage`` so far and the ``stray`` share of the ink points."""
+        return {"coverage": self._n_covered / N_TARGET_SAMPLES,
+                "stray": self._stray_points / len(self._ink) if self._ink else 0.0}
+
     def success(self, physics: BaxterPhysics) -> bool:
         """At least ``success_coverage`` of the target covered, with at most 10 % of the ink
         points farther than the coverage tolerance from it."""

@@ -962,12 +962,9 @@ class PourTask(Task):
     def reward(self, physics: BaxterPhysics) -> tuple[float, dict[str, float]]:
         """The reward of the class docstring and its terms: ``poured``, ``spilled`` (shares),
         ``over_cup`` and ``tilted`` (tolerance terms in [0, 1])."""
-        data, n = physics.data, self.n_spheres
+        data = physics.data
         # the counts of shares() in one compiled pass (envs.tasks._reward_kernels; ~1 us, not ~19)
-        container = self._container_id
-        in_cup, in_container = pour_counts(self._qpos, data.xpos[container], data.xmat[container],
-                                           self._container_box, self._cup_centre, self._cup_box)
-        poured, spilled = in_cup / n, (n - in_cup - in_container) / n
+        poured, spilled = self.progress(physics).values()
         self._spilled = spilled
         offset = data.xpos[self._container_id, :2] - self._cup_centre[:2]
         over_cup = self._over_cup(math.hypot(float(offset[0]), float(offset[1])))
@@ -977,6 +974,14 @@ class PourTask(Task):
                   - w["spill"] * spilled) / self._weight_sum
         self._poured_now = poured
         return reward, {"poured": poured, "spilled": spilled, "over_cup": over_cup, "tilted": tilted}
+
+    def progress(self, physics: BaxterPhysics) -> dict[str, float]:
+        """The ``poured`` and ``spilled`` shares now."""
+        data, n = physics.data, self.n_spheres
+        container = self._container_id
+        in_cup, in_container = pour_counts(self._qpos, data.xpos[container], data.xmat[container],
+                                           self._container_box, self._cup_centre, self._cup_box)
+        return {"poured": in_cup / n, "spilled": (n - in_cup - in_container) / n}
 
     def success(self, physics: BaxterPhysics) -> bool:
         """At least ``success_poured`` of the spheres in the cup (after :meth:`reward`)."""
