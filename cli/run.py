@@ -9,6 +9,7 @@ package versions, command line), so a run can be reproduced and compared.
 
 from __future__ import annotations
 
+import contextlib
 import datetime as dt
 import importlib.metadata
 import os
@@ -16,7 +17,8 @@ import platform
 import subprocess
 import sys
 import time
-from collections.abc import Mapping
+import warnings
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -227,8 +229,9 @@ def run_scenario(scenario: Mapping[str, Any], runs_dir: str | os.PathLike = "run
                           connect=connect) as recording:
             manifest.add("recording", None, artifacts.RECORDING)
             logged_stages = _LoggedStages(reporter, recording)
-            _run(scenario, directory, manifest, metrics, recording, logged_stages, scenario_file,
-                 video=video, video_camera=video_camera)
+            with _warnings_logged(recording):
+                _run(scenario, directory, manifest, metrics, recording, logged_stages, scenario_file,
+                     video=video, video_camera=video_camera)
             logged_stages.finish()
             passed = (all(check["passed"] for check in metrics["checks"])
                       and not any(case.get("unstable") for case in metrics["cases"].values()))
@@ -338,6 +341,24 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
         metrics["cases"][case["name"]] = {**artifacts.tracking_summary(result),
                                           "trajectory": case["trajectory"], "task_summary": result.task_summary}
         metrics["checks"] += evaluate_checks(case, result, demo_stats)
+
+
+@contextlib.contextmanager
+def _warnings_logged(recording: Any) -> Iterator[None]:
+    """Python warnings raised meanwhile also go to the recording's stage log (level WARN); they
+    are shown as before (the command's own one-line display)."""
+    previous = warnings.showwarning
+
+    def show(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+             file: Any = None, line: str | None = None) -> None:
+        recording.log_event(f"warning: {' '.join(str(message).split())}", level="WARN")
+        previous(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
+    try:
+        yield
+    finally:
+        warnings.showwarning = previous
 
 
 class _LoggedStages:

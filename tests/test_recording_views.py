@@ -214,3 +214,27 @@ def test_no_view_of_a_run_is_empty(tmp_path):
         hit = any(entity == w or entity.startswith(w + "/") or (w == "" and entity) for w in wanted
                   for entity in logged)
         assert hit, (view.name, wanted)
+
+
+def test_warnings_during_a_run_go_to_the_stage_log(tmp_path):
+    import warnings
+
+    from cli.run import _warnings_logged
+
+    path = tmp_path / "warned.rrd"
+    recording = RunRecording(path)
+    shown = []
+    previous = warnings.showwarning
+    warnings.showwarning = lambda message, *args, **kwargs: shown.append(str(message))
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("always")
+            with _warnings_logged(recording):
+                warnings.warn("BIC chose the cap\n of 30", UserWarning, stacklevel=1)
+    finally:
+        warnings.showwarning = previous
+    recording.close()
+    assert shown == ["BIC chose the cap\n of 30"]                           # still shown as before
+    batch = _entities(path)["log/stages"][0].to_record_batch()
+    assert batch.column("TextLog:text").flatten().to_pylist() == ["warning: BIC chose the cap of 30"]
+    assert batch.column("TextLog:level").flatten().to_pylist() == ["WARN"]
