@@ -736,9 +736,7 @@ def track(traj_path: Path | None, env_id: str, controller: str, payload: float |
                 film.discard()
             raise
         if written is not None:
-            from .run import _log_video
-
-            _log_video(recording, controller, written, film.frame_times)
+            recording.log_video(controller, written, film.frame_times)
         recording.log_tracking(controller, result.to_dict())
         recording.log_scene(controller, stages.robot_model(env_id), result.to_dict())
     summary = {**artifacts.tracking_summary(result), "task_summary": result.task_summary}

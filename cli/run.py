@@ -332,7 +332,7 @@ def _run(scenario: Mapping[str, Any], directory: Path, manifest: _Manifest, metr
         if mp4 is not None:
             manifest.data["video"]["cameras"][case["name"]] = film.camera
             manifest.add("videos", case["name"], artifacts.video_path(case["name"]))
-            _log_video(recording, case["name"], mp4, film.frame_times)
+            recording.log_video(case["name"], mp4, film.frame_times)
         relpath = f"{artifacts.TRACKING}/{case['name']}.npz"
         artifacts.save_tracking(directory / relpath, result)
         manifest.add("tracking", case["name"], relpath)
@@ -405,11 +405,6 @@ def run_properties(scenario: Mapping[str, Any], metrics: Mapping[str, Any], mani
         properties[f"check {check['case']}.{check['check']}"] = (
             f"{'pass' if check['passed'] else 'FAIL'}: {check['value']:.4g} vs {check['threshold']:.4g}")
     return properties
-
-
-def _log_video(recording: Any, case: str, mp4: Path, frame_times: np.ndarray) -> None:
-    """The case's video into the recording (:meth:`cli.recording.RunRecording.log_video`)."""
-    recording.log_video(case, mp4, frame_times)
 
 
 def _describe(kwargs: Mapping[str, Any]) -> str:

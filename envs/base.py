@@ -280,6 +280,8 @@ class BaxterEnv(gym.Env):
         #: "reference" modes (None in "torque"); gains for this env's actuation ("auto").
         self.controller = None
         self._apply = self._advance
+        #: the action check of this mode, bound once (one call on step's path)
+        self._check = self._checked_torque
         if self.action_mode != "torque":
             from .robot.controllers import make_controller  # (heavy: only for these modes)
 
@@ -296,6 +298,8 @@ class BaxterEnv(gym.Env):
                                                 strict_minimum=True, maximum=1.0, unit="rad")
             bound = np.full(7, self.reference_range)
             self.action_space = spaces.Box(-bound, bound, dtype=np.float64)
+        if self.action_mode == "reference" or (self.action_mode == "residual" and self.residual_fraction < 1.0):
+            self._check = self._clipped_to_the_action_space
         limits = self.handles.joint_limits
         inf7 = np.full(7, np.inf)
         self.observation_space = spaces.Dict({
@@ -510,7 +514,7 @@ class BaxterEnv(gym.Env):
         substeps = self._n_substeps
         if substeps > 1:
             substeps = max(min(substeps, self._n_steps - self._step), 1)
-        self._apply(self.check_action(action), substeps)
+        self._apply(self._check(action), substeps)
         reward, terminated, info = self.step_outcome()
         truncated = self._step >= self._n_steps
         if truncated or terminated:
@@ -522,11 +526,12 @@ class BaxterEnv(gym.Env):
         another shape than (7,), NaN or inf, or anything that is not numbers; torques (N·m)
         beyond ±1e9 clipped to the effort limits (see the module docstring); reference offsets
         (rad, ``action_mode="reference"``) clipped to ``±reference_range``."""
-        if self.action_mode == "reference":
-            return np.clip(self._checked_torque(action), -self.reference_range, self.reference_range)
-        if self.action_mode == "residual" and self.residual_fraction < 1.0:
-            return np.clip(self._checked_torque(action), self.action_space.low, self.action_space.high)
-        return self._checked_torque(action)
+        return self._check(action)
+
+    def _clipped_to_the_action_space(self, action: object) -> np.ndarray:
+        """:meth:`check_action` of the modes whose box is narrower than the effort limits (reference
+        offsets in rad; a residual torque with ``residual_fraction < 1``)."""
+        return np.clip(self._checked_torque(action), self.action_space.low, self.action_space.high)
 
     def _checked_torque(self, action: object) -> np.ndarray:
         """:meth:`check_action` for the torque modes."""

@@ -65,7 +65,8 @@ def test_the_first_tab_compares_the_cases_at_a_readable_range(tmp_path):
     progress = [view for view in views if "poured" in str(view.name)]
     assert len(progress) == 1 and len(progress[0].contents) == 2
     assert any("summary" in str(view.name) for view in views)
-    assert blueprint_tabs is not None
+    plots = blueprint_tabs.root_container                                # no scene: the plots' tabs only
+    assert plots.name == "plots" and plots.contents[0].name == "compare"  # the first screen
 
 
 def test_empty_nn_plots_are_not_logged_and_errors_take_the_case_colour(tmp_path):
